@@ -1,0 +1,57 @@
+#pragma once
+// Subdivision criteria (paper sections 2-4 and one beyond it) and the multistage table.
+//
+//  count         Tobler et al.: a preview child's share of the node's hits against its share of area.
+//  multichannel  the same test on the received weight of each channel R, G, B; any channel splits.
+//  variance      a child differs when its estimate is more than k standard errors from the node's,
+//                standard errors from per-channel sums of squared weights, k = 1/sqrt(confidence).
+//  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hmcrad/quadtree.hpp"
+#include "hmcrad/scene.hpp"
+
+namespace hmcrad {
+
+enum class Measure { count, multichannel, variance };
+
+struct Criterion {
+  Measure measure = Measure::count;
+  std::vector<Stage> stages;  // tried in order of increasing hits
+  double k = 0;               // variance: standard errors that make a child differ
+  bool retest = true;         // after the last stage, test again at each multiple of its hits
+};
+
+// The paper's Table 1 followed by the original stage: (300,33%) (600,22%) (1200,16%) (2400,11%) (4800,6%).
+std::vector<Stage> paper_stages();
+// Tobler et al.'s single stage: (4800, 6%).
+std::vector<Stage> single_stage();
+// Thresholds from Chebyshev's inequality at confidence c: a child's share of a uniformly lit node's n
+// hits has relative standard deviation sigma = sqrt(3/n), so threshold = sigma / sqrt(c).
+std::vector<Stage> chebyshev_stages(double confidence, const std::vector<std::uint64_t>& hits);
+
+// "count", "multichannel", "variance", each optionally "+multistage". Throws InputError naming the
+// accepted values. ("uniform" is not a criterion: the run handles it.)
+Criterion parse_criterion(const std::string& method, const RunSettings& settings);
+
+struct RefineReport {
+  std::uint64_t tests = 0;            // stage tests made
+  std::uint64_t splits = 0;
+  std::uint64_t refused_depth = 0;    // would have split but previews at the depth limit do not exist
+  std::uint64_t refused_nodes = 0;    // would have split but the node limit was reached
+  void merge(const RefineReport& o);
+};
+
+// Does current node `id` differ from its preview children enough to split, at this stage?
+bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const Stage& stage,
+             std::uint64_t photon_now);
+
+// Test every current node whose hits since its previews were created reached its next stage (the
+// highest stage reached is the one tested), and return the nodes to split, in id order. Does not
+// split: the caller applies the list (on every rank) with Forest::split.
+std::vector<NodeId> decide_splits(Forest& forest, const Criterion& criterion, std::uint64_t photon_now,
+                                  std::uint64_t max_nodes, RefineReport& report);
+
+}  // namespace hmcrad

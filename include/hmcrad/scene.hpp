@@ -1,0 +1,102 @@
+#pragma once
+// Scene description: diffuse patches (parallelograms; boxes are expanded into patches), one-sided
+// area lights, smooth dielectric spheres, a camera, and the run settings. Loaded from TOML.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hmcrad/vec3.hpp"
+
+namespace hmcrad {
+
+// A parallelogram origin + s*edge_u + t*edge_v, s,t in [0,1]; its front faces cross(edge_u, edge_v).
+struct Parallelogram {
+  Vec3 origin, edge_u, edge_v;
+
+  Vec3 point(double s, double t) const { return origin + edge_u * s + edge_v * t; }
+  Vec3 normal() const { return normalize(cross(edge_u, edge_v)); }
+  double area() const { return length(cross(edge_u, edge_v)); }
+};
+
+// A Lambertian surface that tallies hits: the unit the quad-trees are built on.
+struct Patch {
+  std::string name;
+  Parallelogram shape;
+  Rgb reflectance;
+};
+
+// A one-sided Lambertian emitter; it absorbs whatever hits it, on either side.
+struct Light {
+  std::string name;
+  Parallelogram shape;
+  Rgb power;  // total emitted flux per channel, W
+};
+
+// A clear smooth dielectric sphere (glass): Fresnel decides reflection or refraction.
+struct Sphere {
+  std::string name;
+  Vec3 centre;
+  double radius = 1;
+  double ior = 1.5;
+};
+
+struct Camera {
+  Vec3 eye{0, 0, 0}, look_at{0, 0, -1}, up{0, 1, 0};
+  double vfov_degrees = 60;
+  int width = 640, height = 512;
+};
+
+// One subdivision stage: test a node once its hits reach `hits`; split if a preview child differs
+// from it by more than `threshold` (relative).
+struct Stage {
+  std::uint64_t hits = 4800;
+  double threshold = 0.06;
+  bool operator==(const Stage&) const = default;
+};
+
+// How photons lose energy at diffuse surfaces.
+enum class Absorption {
+  suppressed,  // weight *= reflectance, Russian roulette below the weight threshold (the paper)
+  pattanaik,   // reflect with probability mean(reflectance), absorb otherwise (Pattanaik & Mudur)
+};
+
+struct RunSettings {
+  std::uint64_t photons = 1000000;
+  std::uint64_t seed = 1;
+  std::string method = "multichannel+multistage";
+  int grid_depth = 5;                    // uniform method: 2^d x 2^d cells per patch
+  int max_depth = 12;                    // quad-tree depth limit (root = 0)
+  std::uint64_t max_nodes = 4000000;     // quad-tree node limit over all patches
+  double roulette_weight = 0.1;          // Russian roulette below this max-channel weight (relative to emission)
+  bool roulette = true;
+  Absorption absorption = Absorption::suppressed;
+  int max_path_length = 1000;            // bounces; photons ended here are counted and reported
+  std::vector<Stage> stages;             // the multistage table; empty = derive from defaults
+  double confidence = 0.1;               // for the variance criterion and derived stage tables
+  bool retest_after_last_stage = true;   // test again at every multiple of the last stage's hits
+  std::uint64_t epoch_photons = 0;       // 0 = automatic
+};
+
+struct Scene {
+  std::string path;  // the file it came from ("" when built in code)
+  std::string text;  // the file's text, stored in results
+  std::vector<Patch> patches;
+  std::vector<Light> lights;
+  std::vector<Sphere> spheres;
+  std::optional<Camera> camera;
+  RunSettings settings;
+
+  double total_power() const;  // sum over lights and channels, W
+};
+
+// Load and validate a scene; throws InputError("FILE:LINE:COLUMN: ...") on any bad input.
+Scene load_scene(const std::string& path);
+Scene parse_scene(const std::string& text, const std::string& path);
+
+// Append the faces of an axis-aligned box as outward-facing patches; `omit` names faces to leave out
+// ("bottom", "top", "x-", "x+", "z-", "z+").
+void add_box(Scene& scene, const std::string& name, const Vec3& lo, const Vec3& hi, const Rgb& reflectance,
+             const std::vector<std::string>& omit);
+
+}  // namespace hmcrad
