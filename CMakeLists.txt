@@ -29,7 +29,7 @@ if(HMCRAD_SANITIZE)
 endif()
 
 # One library holds every concept (one .cpp per header); the executables are thin.
-file(GLOB HMCRAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
+file(GLOB HMCRAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
 add_library(hmcrad_core STATIC ${HMCRAD_SOURCES})
 target_include_directories(hmcrad_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR}
                                               ${PROJECT_BINARY_DIR}/generated)

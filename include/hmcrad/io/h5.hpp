@@ -1,0 +1,67 @@
+#pragma once
+// A thin RAII layer over the HDF5 C API: files, groups, 1-D/2-D datasets of numbers, string datasets
+// and scalar attributes. Everything hmcrad stores goes through here; errors become std::runtime_error
+// naming the file and the object.
+#include <hdf5.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hmcrad::h5 {
+
+// Owns one HDF5 identifier and closes it with the right function.
+class Handle {
+ public:
+  Handle() = default;
+  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~Handle() { reset(); }
+  Handle(Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) { reset(); id_ = o.id_; close_ = o.close_; o.id_ = -1; }
+    return *this;
+  }
+  hid_t id() const { return id_; }
+  void reset() { if (id_ >= 0 && close_) close_(id_); id_ = -1; }
+
+ private:
+  hid_t id_ = -1;
+  herr_t (*close_)(hid_t) = nullptr;
+};
+
+// A file or group: both hold datasets, attributes and subgroups.
+class Group {
+ public:
+  Group(Handle h, std::string path, std::string file) : h_(std::move(h)), path_(std::move(path)), file_(std::move(file)) {}
+
+  Group create_group(const std::string& name) const;
+  Group open_group(const std::string& name) const;
+  bool exists(const std::string& name) const;
+
+  template <class T> void write(const std::string& name, const std::vector<T>& data, std::size_t columns = 1) const;
+  template <class T> std::vector<T> read(const std::string& name, std::size_t* columns = nullptr) const;
+  void write_string(const std::string& name, const std::string& text) const;
+  std::string read_string(const std::string& name) const;
+
+  void set_attr(const std::string& name, const std::string& value) const;
+  void set_attr(const std::string& name, std::int64_t value) const;
+  void set_attr(const std::string& name, double value) const;
+  std::string attr_string(const std::string& name) const;
+  std::int64_t attr_int(const std::string& name) const;
+  double attr_double(const std::string& name) const;
+  bool has_attr(const std::string& name) const;
+
+  hid_t id() const { return h_.id(); }
+  const std::string& path() const { return path_; }
+  const std::string& file() const { return file_; }
+  [[noreturn]] void fail(const std::string& what) const;
+
+ private:
+  Handle h_;
+  std::string path_, file_;
+};
+
+Group create_file(const std::string& path);  // truncates
+Group open_file(const std::string& path);    // read-only; throws a clear error on a bad or truncated file
+
+}  // namespace hmcrad::h5

@@ -1,0 +1,43 @@
+#pragma once
+// The results file (and checkpoint): a versioned HDF5 layout in the manner of a statepoint. Written
+// only by the root, to a temporary name that is renamed into place, so a crash never leaves half a file.
+// Layout and every dataset are documented in docs/results-format.md.
+#include <string>
+
+#include "hmcrad/run_state.hpp"
+#include "hmcrad/scene.hpp"
+
+namespace hmcrad {
+
+inline constexpr const char* kResultFileType = "hmcrad-result";
+inline constexpr const char* kCheckpointFileType = "hmcrad-checkpoint";
+inline constexpr std::int64_t kFormatVersion = 1;
+
+// What identifies a run besides its state (checked on resume).
+struct RunMeta {
+  std::string method;
+  Criterion criterion;        // unused for "uniform"
+  double watts_per_weight = 1;
+  int ranks = 1;
+};
+
+// Writes `path` atomically (path + ".tmp", then rename). Throws std::runtime_error on failure.
+void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
+                    const RunState& state);
+
+// A run file read back: the scene re-parsed from the stored text, the meta and the state.
+struct RunFile {
+  std::string path;
+  bool checkpoint = false;
+  Scene scene;
+  RunMeta meta;
+  RunState state;
+};
+
+// Throws InputError("FILE: ...") on a missing, truncated, foreign or newer-format file.
+RunFile read_run_file(const std::string& path);
+
+// Per-node irradiance (W/m^2 per channel) over the photons the node has seen; radiosity = rho * E.
+Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
+
+}  // namespace hmcrad

@@ -1,0 +1,40 @@
+#pragma once
+// Everything a run has computed so far: the forest with its tallies, the photons and epochs done, the
+// energy bookkeeping, the refinement report and the per-epoch history. A checkpoint stores exactly this;
+// with counter-based random numbers there is no generator state to save.
+#include <cstdint>
+#include <vector>
+
+#include "hmcrad/quadtree.hpp"
+#include "hmcrad/refine.hpp"
+#include "hmcrad/tally.hpp"
+
+namespace hmcrad {
+
+struct EpochRecord {
+  std::uint64_t photons = 0;  // global photons done at the end of the epoch
+  std::uint64_t leaves = 0;   // current nodes after the epoch's splits
+  std::uint64_t nodes = 0;
+  std::uint64_t splits = 0;
+  double seconds = 0;         // wall time since the run started (not part of the bit-identical result)
+  double error = -1;          // relative RMS error against --reference (constant), -1 when not measured
+  double error_interpolated = -1;
+};
+
+struct RunState {
+  Forest forest;
+  std::uint64_t photons_done = 0;
+  std::uint64_t epochs_done = 0;
+  ExactStats stats;
+  RefineReport refine;
+  std::vector<EpochRecord> history;
+  double seconds = 0;  // wall time spent, summed over resumed segments
+};
+
+// The photon count at which the epoch starting at `done` ends. Fixed epochs when epoch_photons > 0;
+// otherwise epochs grow with the run (max(10^4, done/16)) so decisions are frequent early, when nodes
+// are few, and the per-epoch reduce stays a small share of the work late. It depends only on the
+// settings and `done`, never on the rank count.
+std::uint64_t epoch_end(std::uint64_t done, std::uint64_t total, std::uint64_t epoch_photons);
+
+}  // namespace hmcrad

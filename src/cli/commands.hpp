@@ -1,0 +1,22 @@
+#pragma once
+// The command line: one file per subcommand, each registering itself on the app and setting the
+// action to run once parsing succeeded.
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace hmcrad::cli {
+
+using Action = std::function<int()>;
+
+void add_run(CLI::App& app, Action& action, int* argc, char*** argv);
+
+// Rank of this process as the MPI launcher announces it (0 when not launched by one), so that only
+// one rank prints errors found before MPI starts.
+int launcher_rank();
+
+// Prints "hmcrad: message" on rank 0 and returns the input-error exit code.
+int input_error(const std::string& message);
+
+}  // namespace hmcrad::cli

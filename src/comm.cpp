@@ -1,0 +1,60 @@
+#include "hmcrad/comm.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdlib>
+
+namespace hmcrad {
+
+Comm::Comm(int* argc, char*** argv) {
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (!initialised) MPI_Init(argc, argv);
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+Comm::~Comm() {
+  int finalised = 0;
+  MPI_Finalized(&finalised);
+  if (!finalised) MPI_Finalize();
+}
+
+void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
+  bytes_reduced_ += data.size() * sizeof(std::uint64_t);
+  if (size_ == 1) return;
+  // MPI counts are int: reduce in chunks so that very large forests still work.
+  constexpr std::size_t kChunk = std::size_t(1) << 28;
+  for (std::size_t first = 0; first < data.size(); first += kChunk) {
+    const int n = static_cast<int>(std::min(kChunk, data.size() - first));
+    void* send = is_root() ? MPI_IN_PLACE : static_cast<void*>(data.data() + first);
+    MPI_Reduce(send, data.data() + first, n, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+  }
+}
+
+void Comm::broadcast(std::string& bytes) const {
+  std::uint64_t n = bytes.size();
+  if (size_ > 1) MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  bytes_broadcast_ += sizeof(n) + n;
+  if (size_ == 1) return;
+  bytes.resize(n);
+  if (n > 0) MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+}
+
+bool Comm::any(bool flag) const {
+  int local = flag ? 1 : 0, global = local;
+  if (size_ > 1) MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  return global != 0;
+}
+
+void Comm::barrier() const {
+  if (size_ > 1) MPI_Barrier(MPI_COMM_WORLD);
+}
+
+void Comm::abort(int code) const {
+  if (size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
+  std::exit(code);
+}
+
+}  // namespace hmcrad

@@ -1,0 +1,302 @@
+#include "hmcrad/io/results.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+#include "hmcrad/errors.hpp"
+#include "hmcrad/io/h5.hpp"
+#include "hmcrad/version.hpp"
+
+namespace hmcrad {
+
+Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
+  if (photons <= node.start_photon) return {};
+  const double area = scene.patches[node.patch].shape.area() * node.area_fraction();
+  return node.weight * (watts_per_weight / (double(photons - node.start_photon) * area));
+}
+
+namespace {
+
+template <class T, class F> std::vector<T> column(const std::vector<Node>& nodes, F f) {
+  std::vector<T> out;
+  out.reserve(nodes.size());
+  for (const Node& n : nodes) out.push_back(static_cast<T>(f(n)));
+  return out;
+}
+
+template <class F> std::vector<double> rgb_column(const std::vector<Node>& nodes, F f) {
+  std::vector<double> out;
+  out.reserve(nodes.size() * kChannels);
+  for (const Node& n : nodes) {
+    const Rgb v = f(n);
+    out.insert(out.end(), v.c.begin(), v.c.end());
+  }
+  return out;
+}
+
+void write_forest(const h5::Group& g, const Forest& forest) {
+  const auto& nodes = forest.nodes();
+  g.set_attr("patch_count", std::int64_t(forest.patch_count()));
+  g.set_attr("max_depth", std::int64_t(forest.max_depth()));
+  g.write("parent", column<std::int32_t>(nodes, [](const Node& n) { return n.parent; }));
+  g.write("first_child", column<std::int32_t>(nodes, [](const Node& n) { return n.first_child; }));
+  g.write("patch", column<std::int32_t>(nodes, [](const Node& n) { return n.patch; }));
+  g.write("depth", column<std::uint8_t>(nodes, [](const Node& n) { return n.depth; }));
+  g.write("role", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.role); }));
+  g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
+  g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
+  g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
+  g.write("hits", column<std::uint64_t>(nodes, [](const Node& n) { return n.hits; }));
+  g.write("weight", rgb_column(nodes, [](const Node& n) { return n.weight; }), kChannels);
+  g.write("weight_sq", rgb_column(nodes, [](const Node& n) { return n.weight_sq; }), kChannels);
+  g.write("preview_base", column<std::uint64_t>(nodes, [](const Node& n) { return n.preview_base; }));
+  g.write("next_stage", column<std::uint32_t>(nodes, [](const Node& n) { return n.next_stage; }));
+}
+
+Forest read_forest(const h5::Group& g) {
+  const auto parent = g.read<std::int32_t>("parent");
+  const auto first_child = g.read<std::int32_t>("first_child");
+  const auto patch = g.read<std::int32_t>("patch");
+  const auto depth = g.read<std::uint8_t>("depth");
+  const auto role = g.read<std::uint8_t>("role");
+  const auto ix = g.read<std::uint32_t>("ix");
+  const auto iy = g.read<std::uint32_t>("iy");
+  const auto start = g.read<std::uint64_t>("start_photon");
+  const auto hits = g.read<std::uint64_t>("hits");
+  const auto weight = g.read<double>("weight");
+  const auto weight_sq = g.read<double>("weight_sq");
+  const auto base = g.read<std::uint64_t>("preview_base");
+  const auto stage = g.read<std::uint32_t>("next_stage");
+  const std::size_t n = parent.size();
+  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), ix.size(), iy.size(),
+                           start.size(), hits.size(), base.size(), stage.size(), weight.size() / 3,
+                           weight_sq.size() / 3})
+    if (size != n) g.fail("forest arrays have different lengths");
+  std::vector<Node> nodes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Node& d = nodes[i];
+    d.parent = parent[i];
+    d.first_child = first_child[i];
+    d.patch = patch[i];
+    d.depth = depth[i];
+    if (role[i] > 2) g.fail("forest has an unknown node role");
+    d.role = Role(role[i]);
+    d.ix = ix[i];
+    d.iy = iy[i];
+    d.start_photon = start[i];
+    d.hits = hits[i];
+    for (int c = 0; c < kChannels; ++c) {
+      d.weight[c] = weight[i * 3 + c];
+      d.weight_sq[c] = weight_sq[i * 3 + c];
+    }
+    d.preview_base = base[i];
+    d.next_stage = stage[i];
+  }
+  try {
+    return Forest::from_nodes(std::move(nodes), int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
+  } catch (const std::exception& e) {
+    g.fail(std::string("inconsistent forest: ") + e.what());
+  }
+}
+
+void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
+  std::vector<Node> leaves;
+  std::vector<std::int32_t> ids;
+  for (NodeId id : state.forest.current_nodes()) {
+    leaves.push_back(state.forest.node(id));
+    ids.push_back(id);
+  }
+  auto irradiance = [&](const Node& n) {
+    return node_irradiance(n, scene, state.photons_done, meta.watts_per_weight);
+  };
+  g.write("node", ids);
+  g.write("patch", column<std::int32_t>(leaves, [](const Node& n) { return n.patch; }));
+  g.write("depth", column<std::uint8_t>(leaves, [](const Node& n) { return n.depth; }));
+  std::vector<double> bounds;
+  for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
+  g.write("bounds", bounds, 4);
+  g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
+  g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
+  g.write("irradiance", rgb_column(leaves, irradiance), kChannels);
+  g.write("radiosity",
+          rgb_column(leaves, [&](const Node& n) { return scene.patches[n.patch].reflectance * irradiance(n); }),
+          kChannels);
+}
+
+void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
+  auto col = [&](auto f) {
+    std::vector<decltype(f(h[0]))> out;
+    for (const auto& r : h) out.push_back(f(r));
+    return out;
+  };
+  if (h.empty()) return;
+  g.write("photons", col([](const EpochRecord& r) { return r.photons; }));
+  g.write("leaves", col([](const EpochRecord& r) { return r.leaves; }));
+  g.write("nodes", col([](const EpochRecord& r) { return r.nodes; }));
+  g.write("splits", col([](const EpochRecord& r) { return r.splits; }));
+  g.write("error", col([](const EpochRecord& r) { return r.error; }));
+  g.write("error_interpolated", col([](const EpochRecord& r) { return r.error_interpolated; }));
+}
+
+std::vector<EpochRecord> read_history(const h5::Group& root) {
+  if (!root.exists("history") || !root.open_group("history").exists("photons")) return {};
+  const h5::Group g = root.open_group("history");
+  const auto photons = g.read<std::uint64_t>("photons");
+  const auto leaves = g.read<std::uint64_t>("leaves");
+  const auto nodes = g.read<std::uint64_t>("nodes");
+  const auto splits = g.read<std::uint64_t>("splits");
+  const auto error = g.read<double>("error");
+  const auto error_i = g.read<double>("error_interpolated");
+  const auto seconds = root.open_group("provenance").read<double>("epoch_seconds");
+  std::vector<EpochRecord> h(photons.size());
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    if (i >= leaves.size() || i >= nodes.size() || i >= splits.size() || i >= seconds.size() || i >= error.size() ||
+        i >= error_i.size())
+      g.fail("history arrays have different lengths");
+    h[i] = {photons[i], leaves[i], nodes[i], splits[i], seconds[i], error[i], error_i[i]};
+  }
+  return h;
+}
+
+void write_stages(const h5::Group& g, const std::vector<Stage>& stages) {
+  std::vector<double> table;
+  for (const Stage& s : stages) table.insert(table.end(), {double(s.hits), s.threshold});
+  g.write("stages", table, 2);
+}
+
+void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, const RunMeta& meta,
+                    const RunState& state) {
+  f.set_attr("filetype", std::string(checkpoint ? kCheckpointFileType : kResultFileType));
+  f.set_attr("format_version", kFormatVersion);
+
+  const h5::Group sc = f.create_group("scene");
+  sc.write_string("text", scene.text);
+  sc.set_attr("path", scene.path);
+
+  const RunSettings& s = scene.settings;
+  const h5::Group run = f.create_group("run");
+  run.set_attr("method", meta.method);
+  run.set_attr("seed", std::int64_t(s.seed));
+  run.set_attr("photons", std::int64_t(s.photons));
+  run.set_attr("photons_done", std::int64_t(state.photons_done));
+  run.set_attr("epochs_done", std::int64_t(state.epochs_done));
+  run.set_attr("epoch_photons", std::int64_t(s.epoch_photons));
+  run.set_attr("grid_depth", std::int64_t(s.grid_depth));
+  run.set_attr("max_depth", std::int64_t(s.max_depth));
+  run.set_attr("max_nodes", std::int64_t(s.max_nodes));
+  run.set_attr("roulette", std::int64_t(s.roulette));
+  run.set_attr("roulette_weight", s.roulette_weight);
+  run.set_attr("absorption", std::string(s.absorption == Absorption::pattanaik ? "pattanaik" : "suppressed"));
+  run.set_attr("max_path_length", std::int64_t(s.max_path_length));
+  run.set_attr("confidence", s.confidence);
+  run.set_attr("variance_k", meta.criterion.k);
+  run.set_attr("retest_after_last_stage", std::int64_t(meta.criterion.retest));
+  run.set_attr("watts_per_weight", meta.watts_per_weight);
+  write_stages(run, meta.criterion.stages);
+
+  write_forest(f.create_group("forest"), state.forest);
+  write_leaves(f.create_group("leaves"), scene, meta, state);
+  f.write("nodes_per_depth", state.forest.nodes_per_depth());
+  write_history(f.create_group("history"), state.history);
+
+  const h5::Group st = f.create_group("stats");
+  st.write("exact", state.stats.data);
+  const TraceStats t = state.stats.totals();
+  st.set_attr("photons", std::int64_t(t.photons));
+  st.set_attr("rays", std::int64_t(t.rays));
+  st.set_attr("diffuse_hits", std::int64_t(t.diffuse_hits));
+  st.set_attr("capped_photons", std::int64_t(t.capped_photons));
+  st.set_attr("escaped_photons", std::int64_t(t.escaped_photons));
+  st.set_attr("roulette_kills", std::int64_t(t.roulette_kills));
+
+  const h5::Group rf = f.create_group("refine");
+  rf.write("report", std::vector<std::uint64_t>{state.refine.tests, state.refine.splits, state.refine.refused_depth,
+                                                state.refine.refused_nodes});
+
+  // What legitimately differs between equivalent runs: rank count, timings, program version.
+  const h5::Group pv = f.create_group("provenance");
+  pv.set_attr("program_version", std::string(kVersion));
+  pv.set_attr("ranks", std::int64_t(meta.ranks));
+  pv.set_attr("seconds", state.seconds);
+  std::vector<double> seconds;
+  for (const auto& r : state.history) seconds.push_back(r.seconds);
+  pv.write("epoch_seconds", seconds);
+}
+
+}  // namespace
+
+void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
+                    const RunState& state) {
+  const std::string tmp = path + ".tmp";
+  {
+    const h5::Group f = h5::create_file(tmp);
+    write_contents(f, checkpoint, scene, meta, state);
+    H5Fflush(f.id(), H5F_SCOPE_GLOBAL);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(path + ": cannot move the finished file into place (" + ec.message() + ")");
+  }
+}
+
+RunFile read_run_file(const std::string& path) {
+  try {
+    const h5::Group f = h5::open_file(path);
+    RunFile out;
+    out.path = path;
+    const std::string type = f.has_attr("filetype") ? f.attr_string("filetype") : "";
+    if (type != kResultFileType && type != kCheckpointFileType)
+      throw InputError(path + ": not an hmcrad result or checkpoint (filetype '" + type + "')");
+    out.checkpoint = type == kCheckpointFileType;
+    const std::int64_t version = f.attr_int("format_version");
+    if (version != kFormatVersion)
+      throw InputError(path + ": format version " + std::to_string(version) + ", this program reads version " +
+                       std::to_string(kFormatVersion) + "; use the hmcrad that wrote it");
+    const h5::Group sc = f.open_group("scene");
+    out.scene = parse_scene(sc.read_string("text"), sc.attr_string("path"));
+    const h5::Group run = f.open_group("run");
+    out.meta.method = run.attr_string("method");
+    out.meta.watts_per_weight = run.attr_double("watts_per_weight");
+    out.meta.criterion.k = run.attr_double("variance_k");
+    out.meta.criterion.retest = run.attr_int("retest_after_last_stage") != 0;
+    std::size_t cols = 0;
+    const auto table = run.read<double>("stages", &cols);
+    for (std::size_t i = 0; i + 1 < table.size(); i += 2) out.meta.criterion.stages.push_back({std::uint64_t(table[i]), table[i + 1]});
+    out.meta.ranks = int(f.open_group("provenance").attr_int("ranks"));
+    RunSettings& s = out.scene.settings;
+    s.seed = std::uint64_t(run.attr_int("seed"));
+    s.photons = std::uint64_t(run.attr_int("photons"));
+    s.epoch_photons = std::uint64_t(run.attr_int("epoch_photons"));
+    s.grid_depth = int(run.attr_int("grid_depth"));
+    s.max_depth = int(run.attr_int("max_depth"));
+    s.max_nodes = std::uint64_t(run.attr_int("max_nodes"));
+    s.roulette = run.attr_int("roulette") != 0;
+    s.roulette_weight = run.attr_double("roulette_weight");
+    s.absorption = run.attr_string("absorption") == "pattanaik" ? Absorption::pattanaik : Absorption::suppressed;
+    s.max_path_length = int(run.attr_int("max_path_length"));
+    s.confidence = run.attr_double("confidence");
+    s.method = out.meta.method;
+
+    RunState& st = out.state;
+    st.photons_done = std::uint64_t(run.attr_int("photons_done"));
+    st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
+    st.forest = read_forest(f.open_group("forest"));
+    st.history = read_history(f);
+    st.stats.data = f.open_group("stats").read<std::uint64_t>("exact");
+    if (st.stats.data.size() != ExactStats().data.size()) throw InputError(path + ": stats have the wrong length");
+    const auto rep = f.open_group("refine").read<std::uint64_t>("report");
+    if (rep.size() != 4) throw InputError(path + ": refine report has the wrong length");
+    st.refine = {rep[0], rep[1], rep[2], rep[3]};
+    st.seconds = f.open_group("provenance").attr_double("seconds");
+    return out;
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(e.what());
+  }
+}
+
+}  // namespace hmcrad
