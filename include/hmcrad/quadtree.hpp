@@ -17,6 +17,8 @@ namespace hmcrad {
 
 using NodeId = std::int32_t;
 inline constexpr NodeId kNoNode = -1;
+// Deepest depth a forest may have: ix, iy are 32-bit and 2^depth must be exact in a double.
+inline constexpr int kMaxTreeDepth = 30;
 
 enum class Role : std::uint8_t { interior = 0, current = 1, preview = 2 };
 
@@ -44,6 +46,10 @@ struct Node {
   double size() const { return 1.0 / double(1u << depth); }  // side length in (s, t)
   double area_fraction() const { return size() * size(); }   // of the patch
   bool has_children() const { return first_child != kNoNode; }
+  bool contains(double s, double t) const {
+    return s >= s0() && s <= s0() + size() && t >= t0() && t <= t0() + size();
+  }
+  bool operator==(const Node&) const = default;
 };
 
 class Forest {
@@ -51,8 +57,10 @@ class Forest {
   Forest() = default;
 
   // Adaptive: one current root per patch, each with four preview children, collecting from photon 0.
+  // Throws std::invalid_argument unless 0 <= max_depth <= kMaxTreeDepth.
   static Forest adaptive(int patch_count, int max_depth);
-  // Uniform a-priori grid: every patch subdivided to `depth`, its 4^depth leaves current, no previews.
+  // Uniform a-priori grid: every patch subdivided to `depth`, its 4^depth leaves current, no previews
+  // (max_depth() == depth).
   static Forest uniform(int patch_count, int depth);
 
   int patch_count() const { return static_cast<int>(roots_.size()); }
@@ -76,8 +84,11 @@ class Forest {
   // Number of nodes a split of `current` would create (0 at the depth limit, else 16).
   std::size_t split_cost(NodeId current) const;
 
+  // The criteria record which stage a current node is tested at next (see refine.hpp).
+  void set_next_stage(NodeId id, std::uint32_t next_stage);
+
   std::vector<NodeId> current_nodes() const;  // in id order
-  std::vector<std::uint64_t> nodes_per_depth() const;
+  std::vector<std::uint64_t> nodes_per_depth() const;  // all roles; index = depth, max_depth()+1 entries
 
   // Rebuild from stored nodes (checkpoint, results file); validates the structure, throws on corruption.
   static Forest from_nodes(std::vector<Node> nodes, int patch_count, int max_depth);

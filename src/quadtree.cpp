@@ -1,0 +1,246 @@
+// The forest of quad-trees: construction, lookup, tallies, splits and validation (paper section 2).
+#include "hmcrad/quadtree.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace hmcrad {
+
+namespace {
+
+void check_depth(int depth, const char* what) {
+  if (depth < 0 || depth > kMaxTreeDepth)
+    throw std::invalid_argument(std::string(what) + " " + std::to_string(depth) + " is outside [0, " +
+                                std::to_string(kMaxTreeDepth) + "]");
+}
+
+Node make_root(int patch) {
+  Node root;
+  root.patch = patch;
+  root.role = Role::current;
+  return root;
+}
+
+// Child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
+// midline goes high, so s == 1 ends in the last cell.
+int child_index(const Node& n, double s, double t) {
+  const double scale = double(1u << (n.depth + 1));
+  const double s_mid = double(2 * n.ix + 1) / scale;
+  const double t_mid = double(2 * n.iy + 1) / scale;
+  return (s >= s_mid ? 1 : 0) + (t >= t_mid ? 2 : 0);
+}
+
+double clamp_unit(double x) {
+  if (!(x >= 0.0)) return 0.0;  // also NaN
+  return x > 1.0 ? 1.0 : x;
+}
+
+}  // namespace
+
+NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) {
+  const NodeId first = static_cast<NodeId>(nodes_.size());
+  const Node p = nodes_[parent];  // copy: push_back below may reallocate
+  for (int c = 0; c < 4; ++c) {
+    Node child;
+    child.parent = parent;
+    child.patch = p.patch;
+    child.depth = static_cast<std::uint8_t>(p.depth + 1);
+    child.role = role;
+    child.ix = 2 * p.ix + std::uint32_t(c & 1);
+    child.iy = 2 * p.iy + std::uint32_t(c >> 1);
+    child.start_photon = photon_now;
+    nodes_.push_back(child);
+  }
+  nodes_[parent].first_child = first;
+  nodes_[parent].preview_base = nodes_[parent].hits;
+  return first;
+}
+
+Forest Forest::adaptive(int patch_count, int max_depth) {
+  check_depth(max_depth, "max_depth");
+  if (patch_count < 0) throw std::invalid_argument("negative patch count");
+  Forest f;
+  f.max_depth_ = max_depth;
+  f.nodes_.reserve(std::size_t(patch_count) * 5);
+  for (int p = 0; p < patch_count; ++p) {
+    const NodeId root = static_cast<NodeId>(f.nodes_.size());
+    f.nodes_.push_back(make_root(p));
+    f.roots_.push_back(root);
+    if (max_depth > 0) f.add_children(root, Role::preview, 0);
+  }
+  return f;
+}
+
+Forest Forest::uniform(int patch_count, int depth) {
+  check_depth(depth, "grid depth");
+  if (patch_count < 0) throw std::invalid_argument("negative patch count");
+  Forest f;
+  f.max_depth_ = depth;
+  for (int p = 0; p < patch_count; ++p) {
+    const NodeId root = static_cast<NodeId>(f.nodes_.size());
+    f.nodes_.push_back(make_root(p));
+    f.roots_.push_back(root);
+    // Breadth first: the ids of a patch's nodes are ordered by depth.
+    for (NodeId id = root; id < static_cast<NodeId>(f.nodes_.size()); ++id) {
+      if (f.nodes_[id].depth == depth) continue;
+      f.nodes_[id].role = Role::interior;
+      f.add_children(id, Role::current, 0);
+    }
+  }
+  return f;
+}
+
+NodeId Forest::locate(int patch, double s, double t) const {
+  s = clamp_unit(s);
+  t = clamp_unit(t);
+  NodeId id = roots_.at(patch);
+  while (nodes_[id].has_children()) id = nodes_[id].first_child + child_index(nodes_[id], s, t);
+  return id;
+}
+
+void Forest::add(NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq) {
+  for (; id != kNoNode; id = nodes_[id].parent) {
+    Node& n = nodes_[id];
+    n.hits += hits;
+    n.weight += weight;
+    n.weight_sq += weight_sq;
+  }
+}
+
+void Forest::split(NodeId id, std::uint64_t photon_now) {
+  if (id < 0 || std::size_t(id) >= nodes_.size())
+    throw std::logic_error("split: node " + std::to_string(id) + " does not exist");
+  if (nodes_[id].role != Role::current)
+    throw std::logic_error("split: node " + std::to_string(id) + " is not current");
+  if (!nodes_[id].has_children())
+    throw std::logic_error("split: current node " + std::to_string(id) +
+                           " has no previews (it is at the depth limit)");
+  nodes_[id].role = Role::interior;
+  const NodeId first = nodes_[id].first_child;
+  for (NodeId child = first; child < first + 4; ++child) {
+    // The previews keep what they collected: it is already a valid estimate of their own radiosity.
+    nodes_[child].role = Role::current;
+    nodes_[child].preview_base = nodes_[child].hits;
+    nodes_[child].next_stage = 0;
+    if (nodes_[child].depth < max_depth_) add_children(child, Role::preview, photon_now);
+  }
+}
+
+std::size_t Forest::split_cost(NodeId id) const {
+  const Node& n = nodes_[id];
+  if (n.role != Role::current || !n.has_children()) return 0;
+  return n.depth + 1 < max_depth_ ? 16 : 0;
+}
+
+void Forest::set_next_stage(NodeId id, std::uint32_t next_stage) { nodes_[id].next_stage = next_stage; }
+
+std::vector<NodeId> Forest::current_nodes() const {
+  std::vector<NodeId> out;
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if (nodes_[i].role == Role::current) out.push_back(static_cast<NodeId>(i));
+  return out;
+}
+
+std::vector<std::uint64_t> Forest::nodes_per_depth() const {
+  std::vector<std::uint64_t> out(std::size_t(max_depth_) + 1, 0);
+  for (const Node& n : nodes_) ++out[n.depth];
+  return out;
+}
+
+// ---- validation -------------------------------------------------------------------------------
+
+namespace {
+
+[[noreturn]] void corrupt(NodeId id, const std::string& what) {
+  throw std::runtime_error("corrupt quad-tree: node " + std::to_string(id) + ": " + what);
+}
+
+bool valid_role(Role r) { return r == Role::interior || r == Role::current || r == Role::preview; }
+
+// One node on its own: fields in range.
+void check_fields(const std::vector<Node>& nodes, NodeId id, int patch_count, int max_depth) {
+  const Node& n = nodes[id];
+  const auto count = static_cast<NodeId>(nodes.size());
+  if (!valid_role(n.role)) corrupt(id, "invalid role " + std::to_string(int(n.role)));
+  if (n.patch < 0 || n.patch >= patch_count) corrupt(id, "patch " + std::to_string(n.patch) + " out of range");
+  if (n.depth > max_depth) corrupt(id, "depth " + std::to_string(n.depth) + " exceeds the limit");
+  if (n.ix >= (1u << n.depth) || n.iy >= (1u << n.depth)) corrupt(id, "cell index out of range for its depth");
+  if (n.parent != kNoNode && (n.parent < 0 || n.parent >= count)) corrupt(id, "parent id out of range");
+  if (n.has_children() && (n.first_child <= id || n.first_child > count - 4))
+    corrupt(id, "first_child " + std::to_string(n.first_child) + " out of range");
+  if (n.preview_base > n.hits) corrupt(id, "preview_base exceeds hits");
+  if (!is_finite(Vec3(n.weight[0], n.weight[1], n.weight[2])) ||
+      !is_finite(Vec3(n.weight_sq[0], n.weight_sq[1], n.weight_sq[2])))
+    corrupt(id, "non-finite weight");
+}
+
+// A node and its four children agree on geometry, start, roles and hit sums.
+void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
+  const Node& n = nodes[id];
+  if (!n.has_children()) {
+    if (n.role == Role::interior) corrupt(id, "interior node without children");
+    if (n.role == Role::current && n.depth < max_depth) corrupt(id, "current node below the depth limit lacks previews");
+    return;
+  }
+  if (n.role == Role::preview) corrupt(id, "preview node has children");
+  std::uint64_t child_hits = 0;
+  for (int c = 0; c < 4; ++c) {
+    const NodeId cid = n.first_child + c;
+    const Node& ch = nodes[cid];
+    const std::string which = "child " + std::to_string(c) + " (node " + std::to_string(cid) + ")";
+    if (ch.parent != id) corrupt(id, which + " names parent " + std::to_string(ch.parent));
+    if (ch.depth != n.depth + 1 || ch.patch != n.patch || ch.ix != 2 * n.ix + std::uint32_t(c & 1) ||
+        ch.iy != 2 * n.iy + std::uint32_t(c >> 1))
+      corrupt(id, which + " is not the matching quadrant");
+    if (ch.start_photon != nodes[n.first_child].start_photon || ch.start_photon < n.start_photon)
+      corrupt(id, which + " has an inconsistent start_photon");
+    const bool ok_role = n.role == Role::current ? ch.role == Role::preview : ch.role != Role::preview;
+    if (!ok_role) corrupt(id, which + " has the wrong role below " + (n.role == Role::current ? "a current" : "an interior") + " node");
+    child_hits += ch.hits;
+  }
+  if (child_hits != n.hits - n.preview_base)
+    corrupt(id, "children hold " + std::to_string(child_hits) + " hits, expected hits - preview_base = " +
+                    std::to_string(n.hits - n.preview_base));
+}
+
+}  // namespace
+
+Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_depth) {
+  if (max_depth < 0 || max_depth > kMaxTreeDepth) throw std::runtime_error("corrupt quad-tree: bad max_depth");
+  if (patch_count < 0) throw std::runtime_error("corrupt quad-tree: negative patch count");
+  if (nodes.size() > std::size_t(INT32_MAX)) throw std::runtime_error("corrupt quad-tree: too many nodes");
+  Forest f;
+  f.max_depth_ = max_depth;
+  f.roots_.assign(std::size_t(patch_count), kNoNode);
+  const auto count = static_cast<NodeId>(nodes.size());
+  for (NodeId id = 0; id < count; ++id) check_fields(nodes, id, patch_count, max_depth);
+  for (NodeId id = 0; id < count; ++id) {
+    const Node& n = nodes[id];
+    if (n.parent == kNoNode) {
+      if (n.depth != 0 || n.role == Role::preview) corrupt(id, "a root must be depth 0 and not a preview");
+      if (f.roots_[n.patch] != kNoNode) corrupt(id, "second root for patch " + std::to_string(n.patch));
+      f.roots_[n.patch] = id;
+    } else {
+      // The parent must list this node among its four children.
+      const Node& p = nodes[n.parent];
+      if (!p.has_children() || id < p.first_child || id >= p.first_child + 4)
+        corrupt(id, "not a child of its parent " + std::to_string(n.parent));
+    }
+    check_children(nodes, id, max_depth);
+  }
+  for (int p = 0; p < patch_count; ++p)
+    if (f.roots_[p] == kNoNode) throw std::runtime_error("corrupt quad-tree: patch " + std::to_string(p) + " has no root");
+  // With the structure above the current layer tiles each patch; check the area anyway, exactly, in
+  // units of the smallest cell (4^max_depth per patch fits in 64 bits).
+  std::vector<std::uint64_t> area(std::size_t(patch_count), 0);
+  for (const Node& n : nodes)
+    if (n.role == Role::current) area[n.patch] += std::uint64_t(1) << (2 * (max_depth - n.depth));
+  for (int p = 0; p < patch_count; ++p)
+    if (area[p] != std::uint64_t(1) << (2 * max_depth))
+      throw std::runtime_error("corrupt quad-tree: current nodes do not tile patch " + std::to_string(p));
+  f.nodes_ = std::move(nodes);
+  return f;
+}
+
+}  // namespace hmcrad

@@ -1,0 +1,404 @@
+// The forest: layouts, lookup, tallies, splits, and the invariants that must survive any sequence of
+// splits (current layer tiles each patch, hits add up, ids are stable), plus validation of stored nodes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hmcrad/quadtree.hpp"
+
+namespace hmcrad {
+namespace {
+
+// The cell of depth `depth` that holds coordinate x, as locate's convention has it: a point on a cell
+// boundary belongs to the higher cell, and x == 1 to the last one.
+std::uint32_t cell_of(double x, int depth) {
+  const std::uint32_t cells = 1u << depth;
+  const auto i = static_cast<std::uint32_t>(std::floor(x * double(cells)));
+  return i < cells ? i : cells - 1;
+}
+
+bool holds(const Node& n, int patch, double s, double t) {
+  return n.patch == patch && cell_of(s, n.depth) == n.ix && cell_of(t, n.depth) == n.iy;
+}
+
+TEST(Forest, AdaptiveStartsWithCurrentRootsAndFourPreviews) {
+  const Forest f = Forest::adaptive(3, 4);
+  ASSERT_EQ(f.patch_count(), 3);
+  ASSERT_EQ(f.size(), 3u * 5u);
+  EXPECT_EQ(f.max_depth(), 4);
+  for (int p = 0; p < 3; ++p) {
+    const Node& root = f.node(f.root(p));
+    EXPECT_EQ(root.role, Role::current);
+    EXPECT_EQ(root.depth, 0);
+    EXPECT_EQ(root.patch, p);
+    EXPECT_EQ(root.parent, kNoNode);
+    ASSERT_TRUE(root.has_children());
+    for (int c = 0; c < 4; ++c) {
+      const Node& ch = f.node(root.first_child + c);
+      EXPECT_EQ(ch.role, Role::preview);
+      EXPECT_EQ(ch.parent, f.root(p));
+      EXPECT_EQ(ch.depth, 1);
+      EXPECT_EQ(ch.ix, std::uint32_t(c & 1));
+      EXPECT_EQ(ch.iy, std::uint32_t(c >> 1));
+      EXPECT_EQ(ch.start_photon, 0u);
+      EXPECT_FALSE(ch.has_children());
+    }
+  }
+  EXPECT_EQ(f.current_nodes(), (std::vector<NodeId>{f.root(0), f.root(1), f.root(2)}));
+  EXPECT_EQ(f.nodes_per_depth(), (std::vector<std::uint64_t>{3, 12, 0, 0, 0}));
+}
+
+TEST(Forest, AdaptiveAtDepthZeroHasNoPreviews) {
+  const Forest f = Forest::adaptive(2, 0);
+  EXPECT_EQ(f.size(), 2u);
+  EXPECT_FALSE(f.node(f.root(0)).has_children());
+  EXPECT_EQ(f.split_cost(f.root(0)), 0u);
+}
+
+TEST(Forest, RejectsDepthsOutsideTheRepresentableRange) {
+  EXPECT_THROW(Forest::adaptive(1, -1), std::invalid_argument);
+  EXPECT_THROW(Forest::adaptive(1, kMaxTreeDepth + 1), std::invalid_argument);
+  EXPECT_THROW(Forest::uniform(1, kMaxTreeDepth + 1), std::invalid_argument);
+}
+
+TEST(Forest, UniformIsAFullGridWithoutPreviews) {
+  const int depth = 3;
+  const Forest f = Forest::uniform(2, depth);
+  const std::size_t per_patch = (std::size_t(1) << (2 * (depth + 1))) / 3;  // (4^(d+1) - 1) / 3
+  ASSERT_EQ(f.size(), 2 * per_patch);
+  EXPECT_EQ(f.max_depth(), depth);
+  const std::vector<NodeId> current = f.current_nodes();
+  ASSERT_EQ(current.size(), 2u * 64u);
+  for (NodeId id : current) {
+    EXPECT_EQ(f.node(id).depth, depth);
+    EXPECT_FALSE(f.node(id).has_children());
+    EXPECT_EQ(f.split_cost(id), 0u);
+    EXPECT_THROW(Forest(f).split(id, 0), std::logic_error);
+  }
+  for (const Node& n : f.nodes()) {
+    EXPECT_NE(n.role, Role::preview);
+    if (n.depth < depth) {
+      EXPECT_EQ(n.role, Role::interior);
+    }
+  }
+  EXPECT_EQ(f.nodes_per_depth(), (std::vector<std::uint64_t>{2, 8, 32, 128}));
+  // Every cell is reached by locate, and the cell is the one holding the point.
+  for (std::uint32_t iy = 0; iy < 8; ++iy)
+    for (std::uint32_t ix = 0; ix < 8; ++ix) {
+      const Node& n = f.node(f.locate(1, (ix + 0.5) / 8, (iy + 0.5) / 8));
+      EXPECT_EQ(n.patch, 1);
+      EXPECT_EQ(n.ix, ix);
+      EXPECT_EQ(n.iy, iy);
+    }
+}
+
+TEST(Forest, LocateFollowsTheChildConventionAndClamps) {
+  const Forest f = Forest::adaptive(1, 3);
+  const NodeId first = f.node(f.root(0)).first_child;
+  EXPECT_EQ(f.locate(0, 0.1, 0.1), first + 0);
+  EXPECT_EQ(f.locate(0, 0.9, 0.1), first + 1);
+  EXPECT_EQ(f.locate(0, 0.1, 0.9), first + 2);
+  EXPECT_EQ(f.locate(0, 0.9, 0.9), first + 3);
+  // On a midline the point goes high; s == 1 and t == 1 land in the last cell.
+  EXPECT_EQ(f.locate(0, 0.5, 0.5), first + 3);
+  EXPECT_EQ(f.locate(0, 1.0, 0.0), first + 1);
+  EXPECT_EQ(f.locate(0, 1.0, 1.0), first + 3);
+  EXPECT_EQ(f.locate(0, 0.0, 0.0), first + 0);
+  // Out-of-range coordinates are clamped (NaN to 0).
+  EXPECT_EQ(f.locate(0, -3.0, 7.0), first + 2);
+  EXPECT_EQ(f.locate(0, std::numeric_limits<double>::quiet_NaN(), 2.0), first + 2);
+}
+
+TEST(Forest, AddCountsAtTheNodeAndEveryAncestor) {
+  Forest f = Forest::adaptive(1, 3);
+  f.split(f.root(0), 10);
+  const NodeId leaf = f.locate(0, 0.8, 0.3);
+  ASSERT_EQ(f.node(leaf).depth, 2);
+  f.add(leaf, 3, Rgb(1, 2, 3), Rgb(1, 4, 9));
+  for (NodeId id = leaf; id != kNoNode; id = f.node(id).parent) {
+    EXPECT_EQ(f.node(id).hits, 3u);
+    EXPECT_EQ(f.node(id).weight, Rgb(1, 2, 3));
+    EXPECT_EQ(f.node(id).weight_sq, Rgb(1, 4, 9));
+  }
+  const NodeId other = f.locate(0, 0.1, 0.1);
+  EXPECT_EQ(f.node(other).hits, 0u);
+}
+
+TEST(Forest, SplitPromotesPreviewsAndAppendsNewOnes) {
+  Forest f = Forest::adaptive(2, 3);
+  const NodeId root = f.root(1);
+  const NodeId first = f.node(root).first_child;
+  for (int c = 0; c < 4; ++c) f.add(first + c, std::uint64_t(c + 1), Rgb(c, 0, 0), Rgb(c * c, 0, 0));
+  const std::size_t before = f.size();
+  ASSERT_EQ(f.split_cost(root), 16u);
+  f.split(root, 1234);
+  ASSERT_EQ(f.size(), before + 16);
+  EXPECT_EQ(f.node(root).role, Role::interior);
+  for (int c = 0; c < 4; ++c) {
+    const Node& ch = f.node(first + c);
+    EXPECT_EQ(ch.role, Role::current);
+    EXPECT_EQ(ch.hits, std::uint64_t(c + 1));  // kept what it collected as a preview
+    EXPECT_EQ(ch.weight, Rgb(c, 0, 0));
+    EXPECT_EQ(ch.start_photon, 0u);
+    EXPECT_EQ(ch.preview_base, ch.hits);
+    EXPECT_EQ(ch.next_stage, 0u);
+    // Children get their previews in child order, densely after the old nodes.
+    EXPECT_EQ(ch.first_child, NodeId(before) + 4 * c);
+    for (int g = 0; g < 4; ++g) {
+      const Node& pv = f.node(ch.first_child + g);
+      EXPECT_EQ(pv.role, Role::preview);
+      EXPECT_EQ(pv.parent, first + c);
+      EXPECT_EQ(pv.start_photon, 1234u);
+      EXPECT_EQ(pv.hits, 0u);
+    }
+  }
+  EXPECT_THROW(f.split(root, 2000), std::logic_error);             // no longer current
+  EXPECT_THROW(f.split(f.node(first).first_child, 2000), std::logic_error);  // a preview
+  EXPECT_THROW(f.split(NodeId(f.size()), 2000), std::logic_error);
+}
+
+TEST(Forest, SplitStopsCreatingPreviewsAtTheDepthLimit) {
+  Forest f = Forest::adaptive(1, 2);
+  f.split(f.root(0), 5);
+  const NodeId a = f.locate(0, 0.3, 0.3);  // a depth-2 preview under a depth-1 current node
+  const NodeId parent = f.node(a).parent;
+  EXPECT_EQ(f.split_cost(parent), 0u);
+  const std::size_t before = f.size();
+  f.split(parent, 6);
+  EXPECT_EQ(f.size(), before);
+  EXPECT_EQ(f.node(a).role, Role::current);
+  EXPECT_FALSE(f.node(a).has_children());
+  EXPECT_THROW(f.split(a, 7), std::logic_error);
+}
+
+// ---- random sequences of hits and splits ----------------------------------------------------------
+
+struct LoggedHit {
+  int patch;
+  double s, t;
+  std::uint64_t photon;
+  Rgb weight;
+};
+
+// Invariants cheap enough to check after every step.
+void check_structure(const Forest& f) {
+  std::vector<double> area(std::size_t(f.patch_count()), 0.0);
+  for (NodeId id = 0; id < NodeId(f.size()); ++id) {
+    const Node& n = f.node(id);
+    if (n.role == Role::current) {
+      area[n.patch] += n.area_fraction();
+      if (n.depth < f.max_depth()) {
+        ASSERT_TRUE(n.has_children()) << "current node " << id << " below the depth limit lacks previews";
+        for (int c = 0; c < 4; ++c) ASSERT_EQ(f.node(n.first_child + c).role, Role::preview);
+      } else {
+        ASSERT_FALSE(n.has_children());
+      }
+    }
+    if (n.has_children()) {
+      std::uint64_t sum = 0;
+      for (int c = 0; c < 4; ++c) sum += f.node(n.first_child + c).hits;
+      ASSERT_EQ(sum, n.hits - n.preview_base) << "node " << id;
+    }
+  }
+  // Area fractions are dyadic and the depth small, so the sums are exact.
+  for (double a : area) ASSERT_EQ(a, 1.0);
+}
+
+// Each point of the patch lies inside exactly one current node (no overlaps, no gaps).
+void check_tiling(const Forest& f, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::vector<NodeId> current = f.current_nodes();
+  for (int k = 0; k < 64; ++k) {
+    const int patch = int(rng() % std::uint64_t(f.patch_count()));
+    const double s = u(rng), t = u(rng);
+    int inside = 0;
+    for (NodeId id : current) inside += holds(f.node(id), patch, s, t) ? 1 : 0;
+    ASSERT_EQ(inside, 1) << "point (" << s << ", " << t << ") on patch " << patch;
+  }
+}
+
+// A node has seen exactly the logged hits inside it since it was created.
+void check_against_log(const Forest& f, const std::vector<LoggedHit>& log) {
+  for (NodeId id = 0; id < NodeId(f.size()); ++id) {
+    const Node& n = f.node(id);
+    std::uint64_t hits = 0;
+    Rgb weight;
+    for (const LoggedHit& h : log)
+      if (h.photon >= n.start_photon && holds(n, h.patch, h.s, h.t)) {
+        ++hits;
+        weight += h.weight;
+      }
+    ASSERT_EQ(hits, n.hits) << "node " << id;
+    for (int c = 0; c < kChannels; ++c) ASSERT_NEAR(weight[c], n.weight[c], 1e-9 * (1 + weight[c]));
+  }
+}
+
+// The fields a split may change are the split node's role and its children's role, first_child,
+// preview_base and next_stage. Everything else of every existing node stays, ids included.
+void check_split_changes_only(const std::vector<Node>& before, const Forest& after, NodeId split) {
+  for (NodeId id = 0; id < NodeId(before.size()); ++id) {
+    Node expect = before[id];
+    const Node& got = after.node(id);
+    if (id == split) expect.role = Role::interior;
+    if (expect.parent == split) {
+      expect.role = Role::current;
+      expect.first_child = got.first_child;
+      expect.preview_base = expect.hits;
+      expect.next_stage = 0;
+    }
+    ASSERT_EQ(expect, got) << "node " << id << " changed by splitting " << split;
+  }
+}
+
+class RandomSplits : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(RandomSplits, KeepEveryInvariant) {
+  constexpr int kPatches = 3, kMaxDepth = 5, kSteps = 20;
+  std::mt19937_64 rng(GetParam());
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  // Coordinates sometimes fall exactly on cell boundaries, to exercise locate's tie rule.
+  const auto coordinate = [&] {
+    if (rng() % 8 == 0) return double(rng() % 33) / 32.0;
+    return u(rng);
+  };
+  Forest f = Forest::adaptive(kPatches, kMaxDepth);
+  std::vector<LoggedHit> log;
+  std::uint64_t photon = 0;
+  for (int step = 0; step < kSteps; ++step) {
+    const std::uint64_t batch = 20 + rng() % 200;
+    for (std::uint64_t b = 0; b < batch; ++b, ++photon) {
+      LoggedHit h{int(rng() % kPatches), coordinate(), coordinate(), photon, Rgb(u(rng), u(rng), u(rng))};
+      const NodeId id = f.locate(h.patch, h.s, h.t);
+      ASSERT_FALSE(f.node(id).has_children());
+      ASSERT_TRUE(holds(f.node(id), h.patch, h.s, h.t));
+      f.add(id, 1, h.weight, h.weight * h.weight);
+      log.push_back(h);
+    }
+    std::vector<NodeId> candidates;
+    for (NodeId id : f.current_nodes())
+      if (f.node(id).has_children()) candidates.push_back(id);
+    const std::uint64_t splits = candidates.empty() ? 0 : rng() % 4;
+    for (std::uint64_t k = 0; k < splits && !candidates.empty(); ++k) {
+      const std::size_t pick = rng() % candidates.size();
+      const NodeId id = candidates[pick];
+      candidates.erase(candidates.begin() + std::ptrdiff_t(pick));
+      const std::vector<Node> before = f.nodes();
+      const std::size_t cost = f.split_cost(id);
+      f.split(id, photon);
+      ASSERT_EQ(f.size(), before.size() + cost);
+      check_split_changes_only(before, f, id);
+    }
+    check_structure(f);
+    check_tiling(f, rng);
+  }
+  check_against_log(f, log);
+
+  const Forest copy = Forest::from_nodes(f.nodes(), kPatches, kMaxDepth);
+  EXPECT_EQ(copy.nodes(), f.nodes());
+  for (int p = 0; p < kPatches; ++p) EXPECT_EQ(copy.root(p), f.root(p));
+  for (int k = 0; k < 100; ++k) {
+    const int patch = int(rng() % kPatches);
+    const double s = coordinate(), t = coordinate();
+    EXPECT_EQ(copy.locate(patch, s, t), f.locate(patch, s, t));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, RandomSplits, ::testing::Range<std::uint64_t>(1, 25));
+
+// ---- from_nodes ---------------------------------------------------------------------------------
+
+// A small forest with hits and two levels of splits, used as the victim of corruption.
+Forest sample_forest() {
+  Forest f = Forest::adaptive(2, 3);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto shower = [&](int count) {
+    for (int k = 0; k < count; ++k) f.add(f.locate(int(rng() % 2), u(rng), u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+  };
+  shower(200);
+  f.split(f.root(0), 200);
+  shower(200);
+  // Twice more where (0.2, 0.7) falls: the deepest current nodes there reach the depth limit.
+  f.split(f.node(f.locate(0, 0.2, 0.7)).parent, 400);
+  shower(200);
+  f.split(f.node(f.locate(0, 0.2, 0.7)).parent, 600);
+  shower(200);
+  return f;
+}
+
+TEST(FromNodes, RoundTripsUniformAndAdaptive) {
+  const Forest a = sample_forest();
+  EXPECT_EQ(Forest::from_nodes(a.nodes(), 2, 3).nodes(), a.nodes());
+  const Forest u = Forest::uniform(3, 2);
+  EXPECT_EQ(Forest::from_nodes(u.nodes(), 3, 2).nodes(), u.nodes());
+  EXPECT_EQ(Forest::from_nodes({}, 0, 4).size(), 0u);
+}
+
+TEST(FromNodes, RejectsCorruptedArrays) {
+  const Forest f = sample_forest();
+  const std::vector<Node> good = f.nodes();
+  ASSERT_NO_THROW(Forest::from_nodes(good, 2, 3));
+
+  // Pick representative nodes of each role.
+  NodeId interior = kNoNode, current_with_previews = kNoNode, current_leaf = kNoNode, preview = kNoNode;
+  for (NodeId id = 0; id < NodeId(good.size()); ++id) {
+    const Node& n = good[id];
+    if (n.role == Role::interior && interior == kNoNode) interior = id;
+    if (n.role == Role::current && n.has_children() && n.depth > 0 && current_with_previews == kNoNode)
+      current_with_previews = id;
+    if (n.role == Role::current && !n.has_children() && current_leaf == kNoNode) current_leaf = id;
+    if (n.role == Role::preview && good[id].hits > 0 && preview == kNoNode) preview = id;
+  }
+  ASSERT_NE(interior, kNoNode);
+  ASSERT_NE(current_with_previews, kNoNode);
+  ASSERT_NE(current_leaf, kNoNode);  // depth 3 == max_depth after the second split
+  ASSERT_NE(preview, kNoNode);
+
+  const std::vector<std::pair<std::string, std::function<void(std::vector<Node>&)>>> corruptions = {
+      {"wrong parent", [&](auto& n) { n[preview].parent = interior; }},
+      {"depth off by one", [&](auto& n) { n[preview].depth += 1; }},
+      {"ix out of range", [&](auto& n) { n[preview].ix = 1u << n[preview].depth; }},
+      {"quadrant swapped", [&](auto& n) { n[preview].ix ^= 1u; }},
+      {"patch out of range", [&](auto& n) { n[preview].patch = 2; }},
+      {"patch of another tree", [&](auto& n) { n[preview].patch = 1 - n[preview].patch; }},
+      {"current made preview", [&](auto& n) { n[current_with_previews].role = Role::preview; }},
+      {"preview made current", [&](auto& n) { n[preview].role = Role::current; }},
+      {"interior made current", [&](auto& n) { n[interior].role = Role::current; }},
+      {"invalid role", [&](auto& n) { n[preview].role = static_cast<Role>(7); }},
+      {"previews dropped", [&](auto& n) { n[current_with_previews].first_child = kNoNode; }},
+      {"first_child out of range", [&](auto& n) { n[current_leaf].first_child = NodeId(n.size()); }},
+      {"hit lost", [&](auto& n) { n[preview].hits -= 1; }},
+      {"preview_base above hits", [&](auto& n) { n[current_leaf].preview_base = n[current_leaf].hits + 1; }},
+      {"start_photon differs between siblings", [&](auto& n) { n[preview].start_photon += 1; }},
+      {"non-finite weight", [&](auto& n) { n[preview].weight[1] = std::nan(""); }},
+      {"a second root", [&](auto& n) { n[preview].parent = kNoNode; }},
+      {"truncated", [&](auto& n) { n.resize(n.size() - 4); }},
+  };
+  for (const auto& [name, corrupt] : corruptions) {
+    std::vector<Node> bad = good;
+    corrupt(bad);
+    EXPECT_THROW(Forest::from_nodes(bad, 2, 3), std::runtime_error) << name;
+  }
+  EXPECT_THROW(Forest::from_nodes(good, 3, 3), std::runtime_error) << "a patch without a root";
+  EXPECT_THROW(Forest::from_nodes(good, 2, 2), std::runtime_error) << "deeper than max_depth";
+  EXPECT_THROW(Forest::from_nodes(good, 2, 4), std::runtime_error) << "current leaves below a larger limit";
+
+  // The message names the node and the problem.
+  std::vector<Node> bad = good;
+  bad[preview].hits -= 1;
+  try {
+    Forest::from_nodes(bad, 2, 3);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("hits"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace hmcrad
