@@ -2,6 +2,8 @@
 // file, line and column of the offending value and say how to fix it; nothing half-valid escapes.
 #include "hmcrad/scene.hpp"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -15,8 +17,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
-
-#include <toml++/toml.h>
 
 #include "hmcrad/errors.hpp"
 
@@ -69,10 +69,11 @@ namespace {
 
 // The keys each table accepts; unknown keys are errors (a typo must not silently become a default).
 constexpr std::string_view kTopLevel[] = {"run", "camera", "patch", "box", "light", "sphere"};
-constexpr std::string_view kRunKeys[] = {"photons",     "seed",       "method",     "grid_depth",
-                           "max_depth",   "max_nodes",  "roulette_weight", "roulette",
-                           "absorption",  "max_path_length", "stages", "confidence",
-                           "retest_after_last_stage", "epoch_photons"};
+// clang-format off
+constexpr std::string_view kRunKeys[] = {
+    "photons", "seed", "method", "grid_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
+    "absorption", "max_path_length", "stages", "confidence", "retest_after_last_stage", "epoch_photons"};
+// clang-format on
 constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "reflectance"};
 constexpr std::string_view kBoxKeys[] = {"name", "min", "max", "reflectance", "omit"};
 constexpr std::string_view kLightKeys[] = {"name", "origin", "edge_u", "edge_v", "power"};
@@ -202,16 +203,18 @@ class Reader {
     std::int64_t v = 0;
     if (const auto* i = n.as_integer()) {
       v = i->get();
-    } else if (const auto* f = n.as_floating_point(); f && std::abs(f->get()) < 9e15 && f->get() == std::floor(f->get())) {
+    } else if (const auto* f = n.as_floating_point();
+               f && std::abs(f->get()) < 9e15 && f->get() == std::floor(f->get())) {
       v = static_cast<std::int64_t>(f->get());
     } else {
       fail(n.source(), what + ": expected an integer, got " + describe(n));
     }
     if (v < lo || v > hi) {
       const bool open = hi == std::numeric_limits<std::int64_t>::max();
-      fail(n.source(), what + " must be " +
-                           (open ? "at least " + std::to_string(lo) : "in " + std::to_string(lo) + ".." + std::to_string(hi)) +
-                           ", got " + std::to_string(v));
+      fail(n.source(),
+           what + " must be " +
+               (open ? "at least " + std::to_string(lo) : "in " + std::to_string(lo) + ".." + std::to_string(hi)) +
+               ", got " + std::to_string(v));
     }
     return v;
   }
@@ -231,7 +234,8 @@ class Reader {
   // Three numbers, shape-checked only; callers decide what values are valid.
   const toml::array& triple(const toml::node& n, const std::string& what) const {
     const toml::array* a = n.as_array();
-    const bool ok = a && a->size() == 3 && std::all_of(a->begin(), a->end(), [](const toml::node& e) { return e.is_number(); });
+    const bool ok =
+        a && a->size() == 3 && std::all_of(a->begin(), a->end(), [](const toml::node& e) { return e.is_number(); });
     if (!ok) fail(n.source(), what + ": expected an array of 3 numbers, got " + describe(n));
     return *a;
   }
@@ -266,7 +270,8 @@ class Reader {
   // Names identify patches, lights and spheres in results, so they must be unique across all three.
   void claim(const std::string& name, const toml::node& at) {
     const auto [it, fresh] = lines_.emplace(name, static_cast<int>(at.source().begin.line));
-    if (!fresh) fail(at.source(), "duplicate name '" + name + "' (already used at line " + std::to_string(it->second) + ")");
+    if (!fresh)
+      fail(at.source(), "duplicate name '" + name + "' (already used at line " + std::to_string(it->second) + ")");
   }
 
   std::string name(const toml::table& t, const std::string& section) {
@@ -285,7 +290,8 @@ class Reader {
     if (lu == 0) fail(u_node.source(), "edge_u in " + section + ": has zero length, so the area is 0");
     if (lv == 0) fail(v_node.source(), "edge_v in " + section + ": has zero length, so the area is 0");
     if (!(p.area() > kDegenerateSine * lu * lv))
-      fail(v_node.source(), "edge_v in " + section + ": is parallel to edge_u, so the area is 0; give two non-parallel edges");
+      fail(v_node.source(),
+           "edge_v in " + section + ": is parallel to edge_u, so the area is 0; give two non-parallel edges");
     return p;
   }
 
@@ -320,7 +326,8 @@ class Reader {
     if (s.radius <= 0) fail(r.source(), "radius in " + section + ": must be positive, got " + format(s.radius));
     if (const toml::node* n = t.get("ior")) {
       s.ior = finite(*n, "ior in " + section);
-      if (s.ior < 1) fail(n->source(), "ior in " + section + ": index of refraction must be at least 1, got " + format(s.ior));
+      if (s.ior < 1)
+        fail(n->source(), "ior in " + section + ": index of refraction must be at least 1, got " + format(s.ior));
     }
     return s;
   }
@@ -335,10 +342,12 @@ class Reader {
     const Vec3 hi = point(hi_node, "max in " + section);
     for (int axis = 0; axis < 3; ++axis)
       if (!(lo[axis] < hi[axis]))
-        fail(hi_node.source(), "max in " + section + ": must exceed min on every axis, but " + std::string(1, "xyz"[axis]) +
-                                   " max " + format(hi[axis]) + " <= min " + format(lo[axis]));
+        fail(hi_node.source(), "max in " + section + ": must exceed min on every axis, but " +
+                                   std::string(1, "xyz"[axis]) + " max " + format(hi[axis]) + " <= min " +
+                                   format(lo[axis]));
     const Rgb rho = reflectance(require(t, "reflectance", section), "reflectance in " + section);
-    const std::vector<std::string> omit = t.get("omit") ? faces(*t.get("omit"), "omit in " + section) : std::vector<std::string>{};
+    const std::vector<std::string> omit =
+        t.get("omit") ? faces(*t.get("omit"), "omit in " + section) : std::vector<std::string>{};
     const std::size_t first = scene.patches.size();
     add_box(scene, box_name, lo, hi, rho, omit);
     for (std::size_t i = first; i < scene.patches.size(); ++i) claim(scene.patches[i].name, name_node);
@@ -351,8 +360,7 @@ class Reader {
     for (const toml::node& e : *a) {
       const std::string face = string(e, what);
       if (std::find(kBoxFaces.begin(), kBoxFaces.end(), face) == kBoxFaces.end())
-        fail(e.source(), what + ": unknown face '" + face + "'" +
-                             suggestion(face, kBoxFaces));
+        fail(e.source(), what + ": unknown face '" + face + "'" + suggestion(face, kBoxFaces));
       out.push_back(face);
     }
     return out;
@@ -374,28 +382,37 @@ class Reader {
     if (const toml::node* n = t.get("vfov")) {
       c.vfov_degrees = finite(*n, "vfov in [camera]");
       if (!(c.vfov_degrees > 0 && c.vfov_degrees < 180))
-        fail(n->source(), "vfov in [camera]: vertical field of view must be between 0 and 180 degrees, got " + format(c.vfov_degrees));
+        fail(n->source(), "vfov in [camera]: vertical field of view must be between 0 and 180 degrees, got " +
+                              format(c.vfov_degrees));
     }
     constexpr std::int64_t kMaxPixels = 1 << 16;
-    if (const toml::node* n = t.get("width")) c.width = static_cast<int>(integer(*n, "width in [camera]", 1, kMaxPixels));
-    if (const toml::node* n = t.get("height")) c.height = static_cast<int>(integer(*n, "height in [camera]", 1, kMaxPixels));
+    if (const toml::node* n = t.get("width"))
+      c.width = static_cast<int>(integer(*n, "width in [camera]", 1, kMaxPixels));
+    if (const toml::node* n = t.get("height"))
+      c.height = static_cast<int>(integer(*n, "height in [camera]", 1, kMaxPixels));
     return c;
   }
 
   std::vector<Stage> stages(const toml::node& n) const {
     const toml::array* a = n.as_array();
-    if (!a) fail(n.source(), "stages in [run]: expected an array of [hits, threshold] pairs such as [[300, 0.33], [1200, 0.16]], got " + describe(n));
+    if (!a)
+      fail(n.source(),
+           "stages in [run]: expected an array of [hits, threshold] pairs such as [[300, 0.33], [1200, 0.16]], got " +
+               describe(n));
     std::vector<Stage> out;
     for (const toml::node& e : *a) {
       const toml::array* pair = e.as_array();
-      if (!pair || pair->size() != 2) fail(e.source(), "stages in [run]: each stage must be a [hits, threshold] pair, got " + describe(e));
+      if (!pair || pair->size() != 2)
+        fail(e.source(), "stages in [run]: each stage must be a [hits, threshold] pair, got " + describe(e));
       Stage s;
-      s.hits = static_cast<std::uint64_t>(integer((*pair)[0], "stage hits in [run]", 1, std::numeric_limits<std::int64_t>::max()));
+      s.hits = static_cast<std::uint64_t>(
+          integer((*pair)[0], "stage hits in [run]", 1, std::numeric_limits<std::int64_t>::max()));
       if (!out.empty() && s.hits <= out.back().hits)
-        fail((*pair)[0].source(), "stage hits in [run]: must increase strictly from stage to stage, but " + std::to_string(s.hits) +
-                                      " follows " + std::to_string(out.back().hits));
+        fail((*pair)[0].source(), "stage hits in [run]: must increase strictly from stage to stage, but " +
+                                      std::to_string(s.hits) + " follows " + std::to_string(out.back().hits));
       s.threshold = finite((*pair)[1], "stage threshold in [run]");
-      if (s.threshold <= 0) fail((*pair)[1].source(), "stage threshold in [run]: must be positive, got " + format(s.threshold));
+      if (s.threshold <= 0)
+        fail((*pair)[1].source(), "stage threshold in [run]: must be positive, got " + format(s.threshold));
       out.push_back(s);
     }
     return out;
@@ -407,7 +424,8 @@ class Reader {
     constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
     constexpr std::int64_t kMaxDepth = 20;  // 4^20 cells per patch is far beyond any memory
     const auto count = [&](const char* key, std::int64_t lo, std::int64_t hi, auto& field) {
-      if (const toml::node* n = t.get(key)) field = static_cast<std::remove_reference_t<decltype(field)>>(integer(*n, std::string(key), lo, hi));
+      if (const toml::node* n = t.get(key))
+        field = static_cast<std::remove_reference_t<decltype(field)>>(integer(*n, std::string(key), lo, hi));
     };
     count("photons", 1, kMax, s.photons);
     count("seed", 0, kMax, s.seed);
@@ -418,11 +436,13 @@ class Reader {
     count("epoch_photons", 0, kMax, s.epoch_photons);
     if (const toml::node* n = t.get("method")) s.method = string(*n, "method in [run]");
     if (const toml::node* n = t.get("roulette")) s.roulette = boolean(*n, "roulette in [run]");
-    if (const toml::node* n = t.get("retest_after_last_stage")) s.retest_after_last_stage = boolean(*n, "retest_after_last_stage in [run]");
+    if (const toml::node* n = t.get("retest_after_last_stage"))
+      s.retest_after_last_stage = boolean(*n, "retest_after_last_stage in [run]");
     if (const toml::node* n = t.get("roulette_weight")) {
       s.roulette_weight = finite(*n, "roulette_weight in [run]");
       if (!(s.roulette_weight > 0 && s.roulette_weight <= 1))
-        fail(n->source(), "roulette_weight in [run]: must be in (0, 1] (a fraction of the emitted weight), got " + format(s.roulette_weight));
+        fail(n->source(), "roulette_weight in [run]: must be in (0, 1] (a fraction of the emitted weight), got " +
+                              format(s.roulette_weight));
     }
     if (const toml::node* n = t.get("confidence")) {
       s.confidence = finite(*n, "confidence in [run]");
@@ -451,8 +471,9 @@ class Reader {
   void check_top_level(const toml::table& root) const {
     for (auto&& [key, node] : root)
       if (!contains(kTopLevel, key.str()))
-        fail(key.source(), "unknown top-level " + std::string(node.is_table() || node.is_array_of_tables() ? "table" : "key") +
-                               " '" + std::string(key.str()) + "'" + top_level_hint(std::string(key.str())));
+        fail(key.source(), "unknown top-level " +
+                               std::string(node.is_table() || node.is_array_of_tables() ? "table" : "key") + " '" +
+                               std::string(key.str()) + "'" + top_level_hint(std::string(key.str())));
   }
 
  private:
@@ -477,7 +498,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   for (const toml::table* t : reader.tables(root, "light")) scene.lights.push_back(reader.light(*t));
   for (const toml::table* t : reader.tables(root, "sphere")) scene.spheres.push_back(reader.sphere(*t));
   if (scene.lights.empty())
-    throw InputError(located(path, 1, 1, "the scene has no light; add a [[light]] with name, origin, edge_u, edge_v and power"));
+    throw InputError(
+        located(path, 1, 1, "the scene has no light; add a [[light]] with name, origin, edge_u, edge_v and power"));
   if (scene.patches.empty())
     throw InputError(located(path, 1, 1, "the scene has no surface to measure; add a [[patch]] or a [[box]]"));
   return scene;
@@ -485,7 +507,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
 
 Scene load_scene(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw InputError(located(path, 0, 0, "cannot read the scene file: it is a directory"));
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(located(path, 0, 0, "cannot read the scene file: it is a directory"));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(located(path, 0, 0, std::string("cannot read the scene file: ") + std::strerror(errno)));
   std::ostringstream text;

@@ -299,8 +299,9 @@ TEST(BadInput, TomlSyntaxError) {
 }
 
 TEST(BadInput, UnknownKeySuggestsTheClosest) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectence = [0.5, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectence = [0.5, 0.5, 0.5]\n";
   expect_error(text, "reflectence", "unknown key 'reflectence' in [[patch]]; did you mean 'reflectance'?");
 }
 
@@ -327,14 +328,16 @@ TEST(BadInput, SingleTableInsteadOfArrayOfTables) {
 }
 
 TEST(BadInput, WrongTypeString) {
-  expect_error(kLight + "[[patch]]\nname = \"p\"\norigin = \"zero\"\nedge_u = [1, 0, 0]\nedge_v = [0, 0, 1]\n"
-                        "reflectance = [0.5, 0.5, 0.5]\n",
+  expect_error(kLight +
+                   "[[patch]]\nname = \"p\"\norigin = \"zero\"\nedge_u = [1, 0, 0]\nedge_v = [0, 0, 1]\n"
+                   "reflectance = [0.5, 0.5, 0.5]\n",
                "\"zero\"", "expected an array of 3 numbers");
 }
 
 TEST(BadInput, WrongTypeTwoNumbers) {
-  expect_error(kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0]\nedge_u = [1, 0, 0]\nedge_v = [0, 0, 1]\n"
-                        "reflectance = [0.5, 0.5, 0.5]\n",
+  expect_error(kLight +
+                   "[[patch]]\nname = \"p\"\norigin = [0, 0]\nedge_u = [1, 0, 0]\nedge_v = [0, 0, 1]\n"
+                   "reflectance = [0.5, 0.5, 0.5]\n",
                "[0, 0]", "origin in [[patch]] 'p': expected an array of 3 numbers, got an array of 2 elements");
 }
 
@@ -343,8 +346,9 @@ TEST(BadInput, WrongTypeName) {
 }
 
 TEST(BadInput, MissingRequiredField) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "reflectance = [0.5, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "reflectance = [0.5, 0.5, 0.5]\n";
   expect_error(text, "[[patch]]", "missing required key 'edge_v' in [[patch]] 'p'");
 }
 
@@ -354,20 +358,23 @@ TEST(BadInput, MissingName) {
 }
 
 TEST(BadInput, ReflectanceNegative) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectance = [0.5, -0.1, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectance = [0.5, -0.1, 0.5]\n";
   expect_error(text, "-0.1", "reflectance in [[patch]] 'p': each channel must be in [0, 1], got -0.1");
 }
 
 TEST(BadInput, ReflectanceNaN) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, nan]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, nan]\n";
   expect_error(text, "nan]", "must be in [0, 1], got nan");
 }
 
 TEST(BadInput, ReflectanceAboveOne) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectance = [1.2, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectance = [1.2, 0.5, 0.5]\n";
   expect_error(text, "1.2", "must be in [0, 1], got 1.2");
 }
 
@@ -377,38 +384,44 @@ TEST(BadInput, BoxReflectanceAboveOne) {
 }
 
 TEST(BadInput, ZeroAreaPatch) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [0, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [0, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, 0.5]\n";
   expect_error(text, "[0, 0, 0]\nedge_v", "edge_u in [[patch]] 'p': has zero length");
 }
 
 TEST(BadInput, DegeneratePatch) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [-2, 0, 0]\nreflectance = [0.5, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, 0, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [-2, 0, 0]\nreflectance = [0.5, 0.5, 0.5]\n";
   expect_error(text, "[-2, 0, 0]", "edge_v in [[patch]] 'p': is parallel to edge_u");
 }
 
 TEST(BadInput, DegenerateLight) {
-  const std::string text = kFloor + "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 1]\n"
-                                    "edge_v = [2, 0, 2]\npower = [1, 1, 1]\n";
+  const std::string text = kFloor +
+                           "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 1]\n"
+                           "edge_v = [2, 0, 2]\npower = [1, 1, 1]\n";
   expect_error(text, "[2, 0, 2]", "edge_v in [[light]] 'l': is parallel to edge_u");
 }
 
 TEST(BadInput, NonFiniteCoordinate) {
-  const std::string text = kLight + "[[patch]]\nname = \"p\"\norigin = [0, inf, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, 0.5]\n";
+  const std::string text = kLight +
+                           "[[patch]]\nname = \"p\"\norigin = [0, inf, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\nreflectance = [0.5, 0.5, 0.5]\n";
   expect_error(text, "inf", "origin in [[patch]] 'p': must be a finite number, got inf");
 }
 
 TEST(BadInput, LightZeroPower) {
-  const std::string text = kFloor + "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\npower = [0, 0, 0]\n";
+  const std::string text = kFloor +
+                           "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\npower = [0, 0, 0]\n";
   expect_error(text, "power = [0", "power in [[light]] 'l': is zero in every channel", 8);
 }
 
 TEST(BadInput, LightNegativePower) {
-  const std::string text = kFloor + "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 0]\n"
-                                    "edge_v = [0, 0, 1]\npower = [10, -1, 10]\n";
+  const std::string text = kFloor +
+                           "[[light]]\nname = \"l\"\norigin = [0, 1, 0]\nedge_u = [1, 0, 0]\n"
+                           "edge_v = [0, 0, 1]\npower = [10, -1, 10]\n";
   expect_error(text, "-1", "power in [[light]] 'l': must not be negative, got -1");
 }
 
@@ -417,9 +430,7 @@ TEST(BadInput, NoLight) {
   expect_error_at("", 1, 1, "add a [[light]]");
 }
 
-TEST(BadInput, NoSurface) {
-  expect_error_at(kLight, 1, 1, "add a [[patch]] or a [[box]]");
-}
+TEST(BadInput, NoSurface) { expect_error_at(kLight, 1, 1, "add a [[patch]] or a [[box]]"); }
 
 TEST(BadInput, SphereNonPositiveRadius) {
   expect_error(kFloor + kLight + "[[sphere]]\nname = \"s\"\ncentre = [0, 0, 0]\nradius = 0\n", "0\n",
@@ -442,8 +453,9 @@ TEST(BadInput, BoxMinNotBelowMax) {
 }
 
 TEST(BadInput, BoxUnknownFace) {
-  expect_error(kLight + "[[box]]\nname = \"b\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nreflectance = [0.5, 0.5, 0.5]\n"
-                        "omit = [\"botom\"]\n",
+  expect_error(kLight +
+                   "[[box]]\nname = \"b\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nreflectance = [0.5, 0.5, 0.5]\n"
+                   "omit = [\"botom\"]\n",
                "\"botom\"", "unknown face 'botom'; did you mean 'bottom'?");
 }
 
@@ -463,8 +475,8 @@ TEST(BadInput, CameraBadWidth) {
 }
 
 TEST(BadInput, CameraEyeEqualsLookAt) {
-  expect_error(kFloor + kLight + "[camera]\neye = [1, 2, 3]\nlook_at = [1, 2, 3]\n", "look_at = ",
-               "look_at in [camera]: equals eye", 10);
+  expect_error(kFloor + kLight + "[camera]\neye = [1, 2, 3]\nlook_at = [1, 2, 3]\n",
+               "look_at = ", "look_at in [camera]: equals eye", 10);
 }
 
 TEST(BadInput, CameraUpParallelToView) {
@@ -473,7 +485,8 @@ TEST(BadInput, CameraUpParallelToView) {
 }
 
 TEST(BadInput, CameraMissingEye) {
-  expect_error(kFloor + kLight + "[camera]\nlook_at = [0, 0, 0]\n", "[camera]", "missing required key 'eye' in [camera]");
+  expect_error(kFloor + kLight + "[camera]\nlook_at = [0, 0, 0]\n", "[camera]",
+               "missing required key 'eye' in [camera]");
 }
 
 TEST(BadInput, RunPhotonsZero) {
