@@ -1,0 +1,229 @@
+// Subdivision criteria: when a current node is due for a test, and whether its previews differ from it
+// (paper sections 3 and 4; docs/criteria.md derives the thresholds and the false-split bounds).
+#include "hmcrad/refine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "hmcrad/errors.hpp"
+
+namespace hmcrad {
+
+std::vector<Stage> paper_stages() { return {{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}}; }
+
+std::vector<Stage> single_stage() { return {{4800, 0.06}}; }
+
+std::vector<Stage> chebyshev_stages(double confidence, const std::vector<std::uint64_t>& hits) {
+  if (!(confidence > 0.0 && confidence <= 1.0))
+    throw InputError("confidence must be in (0, 1], got " + std::to_string(confidence));
+  std::vector<Stage> stages;
+  for (std::uint64_t n : hits) {
+    if (n == 0) throw InputError("stage hit counts must be positive");
+    // sigma of a child's relative share |X/p - 1| for p = 1/4 is sqrt((1-p)/(p n)) = sqrt(3/n).
+    stages.push_back({n, std::sqrt(3.0 / double(n)) / std::sqrt(confidence)});
+  }
+  return stages;
+}
+
+void RefineReport::merge(const RefineReport& o) {
+  tests += o.tests;
+  splits += o.splits;
+  refused_depth += o.refused_depth;
+  refused_nodes += o.refused_nodes;
+}
+
+// ---- parsing ----------------------------------------------------------------------------------
+
+namespace {
+
+constexpr const char* kAccepted =
+    "count, multichannel, variance, each optionally with +multistage (e.g. multichannel+multistage), "
+    "or multistage alone (= count+multistage)";
+
+[[noreturn]] void bad_method(const std::string& method, const std::string& why) {
+  throw InputError("subdivision method '" + method + "': " + why + "; accepted: " + kAccepted);
+}
+
+void check_stages(const std::vector<Stage>& stages) {
+  for (std::size_t i = 0; i < stages.size(); ++i) {
+    if (stages[i].hits == 0) throw InputError("stage " + std::to_string(i) + ": hits must be positive");
+    if (!(stages[i].threshold > 0.0) || !std::isfinite(stages[i].threshold))
+      throw InputError("stage " + std::to_string(i) + ": threshold must be positive");
+    if (i > 0 && stages[i].hits <= stages[i - 1].hits)
+      throw InputError("stage " + std::to_string(i) + ": hits must increase from stage to stage");
+  }
+}
+
+}  // namespace
+
+Criterion parse_criterion(const std::string& method, const RunSettings& settings) {
+  bool multistage = false;
+  bool have_measure = false;
+  Criterion criterion;
+  std::stringstream parts(method);
+  std::string part;
+  int count = 0;
+  while (std::getline(parts, part, '+')) {
+    ++count;
+    if (part == "multistage") {
+      if (multistage) bad_method(method, "multistage named twice");
+      multistage = true;
+      continue;
+    }
+    Measure m;
+    if (part == "count") m = Measure::count;
+    else if (part == "multichannel") m = Measure::multichannel;
+    else if (part == "variance") m = Measure::variance;
+    else bad_method(method, "unknown part '" + part + "'");
+    if (have_measure) bad_method(method, "more than one measure");
+    criterion.measure = m;
+    have_measure = true;
+  }
+  if (count == 0 || method.back() == '+' || (!have_measure && !multistage)) bad_method(method, "no measure");
+
+  const std::vector<Stage> table = settings.stages.empty() ? paper_stages() : settings.stages;
+  check_stages(table);
+  // Without multistage only the table's last (most demanding) stage is used: Tobler et al.'s rule.
+  criterion.stages = multistage ? table : std::vector<Stage>{table.back()};
+  if (criterion.measure == Measure::variance && !(settings.confidence > 0.0 && settings.confidence <= 1.0))
+    throw InputError("confidence must be in (0, 1] for the variance criterion");
+  criterion.k = 1.0 / std::sqrt(settings.confidence);
+  criterion.retest = settings.retest_after_last_stage;
+  return criterion;
+}
+
+// ---- the tests --------------------------------------------------------------------------------
+
+namespace {
+
+// A preview child covers a quarter of its parent: the share it should get where nothing changes.
+constexpr double kChildShare = 0.25;
+
+bool count_differs(const Forest& forest, const Node& n, double threshold) {
+  const std::uint64_t since = n.hits - n.preview_base;  // == the children's hits, summed
+  if (since == 0) return false;
+  for (int c = 0; c < 4; ++c) {
+    const double share = double(forest.node(n.first_child + c).hits) / double(since);
+    if (std::abs(share / kChildShare - 1.0) > threshold) return true;
+  }
+  return false;
+}
+
+// The same test per channel on received weight. The node's own weight includes what it received
+// before the previews existed, so the children's sum is the reference.
+bool multichannel_differs(const Forest& forest, const Node& n, double threshold) {
+  for (int ch = 0; ch < kChannels; ++ch) {
+    double total = 0;
+    for (int c = 0; c < 4; ++c) total += forest.node(n.first_child + c).weight[ch];
+    if (!(total > 0.0)) continue;  // nothing seen in this channel: no evidence either way
+    for (int c = 0; c < 4; ++c) {
+      const double share = forest.node(n.first_child + c).weight[ch] / total;
+      if (std::abs(share / kChildShare - 1.0) > threshold) return true;
+    }
+  }
+  return false;
+}
+
+// D_i = 4 W_i - sum_j W_j is zero in expectation where the node is uniform; its variance is estimated
+// from the children's sums of squares, treating them as independent over the N photons traced since
+// they were created (docs/criteria.md: this slightly underestimates Var D_i, by the chance that a
+// photon lands in the node).
+bool variance_differs(const Forest& forest, const Node& n, double k, std::uint64_t photon_now) {
+  const std::uint64_t start = forest.node(n.first_child).start_photon;
+  if (photon_now <= start) return false;
+  const double photons = double(photon_now - start);
+  for (int ch = 0; ch < kChannels; ++ch) {
+    double w[4], v[4], total = 0, total_v = 0;
+    for (int c = 0; c < 4; ++c) {
+      const Node& child = forest.node(n.first_child + c);
+      w[c] = child.weight[ch];
+      v[c] = std::max(0.0, child.weight_sq[ch] - w[c] * w[c] / photons);
+      total += w[c];
+      total_v += v[c];
+    }
+    for (int c = 0; c < 4; ++c) {
+      const double d = 4.0 * w[c] - total;
+      const double var_d = 8.0 * v[c] + total_v;  // 9 V_i + sum_{j != i} V_j
+      if (std::abs(d) > k * std::sqrt(var_d)) return true;
+    }
+  }
+  return false;
+}
+
+// Which stage (if any) a node is due at. Returns the stage index to test, or -1, and the value of
+// next_stage to store after the test. Within the table the highest stage reached is tested, so an
+// epoch that crosses several stages makes one test. Beyond the table next_stage = size + m - 1 records
+// that the last stage was tested at m times its hits; with retest the node is due again at (m+1) times.
+struct Due {
+  int stage = -1;
+  std::uint32_t next = 0;
+};
+
+Due due_stage(const Node& n, const std::vector<Stage>& stages, bool retest) {
+  const auto size = static_cast<std::uint32_t>(stages.size());
+  const std::uint64_t since = n.hits - n.preview_base;
+  const std::uint64_t last_hits = stages.back().hits;
+  const auto after_last = [&](std::uint64_t multiple) { return size + static_cast<std::uint32_t>(multiple) - 1; };
+  Due due;
+  if (n.next_stage < size) {
+    for (std::uint32_t j = n.next_stage; j < size; ++j)
+      if (stages[j].hits <= since) due.stage = int(j);
+    if (due.stage < 0) return due;
+    due.next = due.stage + 1 < int(size) ? std::uint32_t(due.stage + 1) : after_last(since / last_hits);
+    return due;
+  }
+  if (!retest) return due;
+  const std::uint64_t multiple_due = std::uint64_t(n.next_stage - size) + 2;
+  if (since < multiple_due * last_hits) return due;
+  due.stage = int(size) - 1;
+  due.next = after_last(since / last_hits);
+  return due;
+}
+
+}  // namespace
+
+bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const Stage& stage,
+             std::uint64_t photon_now) {
+  const Node& n = forest.node(id);
+  if (!n.has_children() || n.role != Role::current) return false;
+  switch (criterion.measure) {
+    case Measure::count: return count_differs(forest, n, stage.threshold);
+    case Measure::multichannel: return multichannel_differs(forest, n, stage.threshold);
+    case Measure::variance: return variance_differs(forest, n, criterion.k, photon_now);
+  }
+  return false;
+}
+
+std::vector<NodeId> decide_splits(Forest& forest, const Criterion& criterion, std::uint64_t photon_now,
+                                  std::uint64_t max_nodes, RefineReport& report) {
+  std::vector<NodeId> out;
+  if (criterion.stages.empty()) return out;
+  std::uint64_t pending = 0;  // nodes the splits chosen so far will create
+  const auto count = static_cast<NodeId>(forest.size());
+  for (NodeId id = 0; id < count; ++id) {
+    const Node& n = forest.node(id);
+    if (n.role != Role::current) continue;
+    const Due due = due_stage(n, criterion.stages, criterion.retest);
+    if (due.stage < 0) continue;
+    forest.set_next_stage(id, due.next);
+    // At the depth limit there are no previews to test against: count the stage as refused.
+    if (!n.has_children()) {
+      ++report.refused_depth;
+      continue;
+    }
+    ++report.tests;
+    if (!differs(forest, id, criterion, criterion.stages[std::size_t(due.stage)], photon_now)) continue;
+    const std::uint64_t cost = forest.split_cost(id);
+    if (forest.size() + pending + cost > max_nodes) {
+      ++report.refused_nodes;
+      continue;
+    }
+    pending += cost;
+    ++report.splits;
+    out.push_back(id);
+  }
+  return out;
+}
+
+}  // namespace hmcrad

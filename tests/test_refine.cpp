@@ -1,0 +1,441 @@
+// The criteria, driven by synthetic hit streams with fixed seeds.
+//
+// False splits: where a node is uniformly lit, Chebyshev's inequality bounds how often a criterion
+// splits it; the observed rates are checked against those bounds (docs/criteria.md derives them) and
+// printed, since they are the numbers worth knowing. Real edges (a step in hit density, a colour-only
+// change) must split, and multistage must split a step far sooner than the single stage.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "hmcrad/errors.hpp"
+#include "hmcrad/refine.hpp"
+
+namespace hmcrad {
+namespace {
+
+constexpr std::uint64_t kNoLimit = std::uint64_t(1) << 62;
+
+Criterion make_criterion(Measure measure, std::vector<Stage> stages, double confidence = 0.1,
+                         bool retest = true) {
+  Criterion c;
+  c.measure = measure;
+  c.stages = std::move(stages);
+  c.k = 1.0 / std::sqrt(confidence);
+  c.retest = retest;
+  return c;
+}
+
+// One hit of weight w in preview child c of current node `id`.
+void hit_child(Forest& f, NodeId id, int c, const Rgb& w) { f.add(f.node(id).first_child + c, 1, w, w * w); }
+
+// A node's children's tallies, gathered locally and added once per child as the epoch tallies are.
+struct ChildTally {
+  std::uint64_t hits[4] = {0, 0, 0, 0};
+  Rgb weight[4], weight_sq[4];
+  void hit(int c, const Rgb& w) {
+    ++hits[c];
+    weight[c] += w;
+    weight_sq[c] += w * w;
+  }
+  void add_to(Forest& f, NodeId id) const {
+    for (int c = 0; c < 4; ++c) f.add(f.node(id).first_child + c, hits[c], weight[c], weight_sq[c]);
+  }
+};
+
+void record(const std::string& key, double value) {
+  ::testing::Test::RecordProperty(key, std::to_string(value));
+  std::printf("  %-28s %.5f\n", key.c_str(), value);
+}
+
+// Fraction of `nodes` uniformly lit roots that decide_splits splits once each has seen exactly
+// stage.hits hits (children chosen uniformly; weight per hit from `weight`).
+template <class Weight>
+double uniform_split_rate(Measure measure, const Stage& stage, int nodes, std::uint64_t seed, Weight weight) {
+  Forest f = Forest::adaptive(nodes, 3);
+  std::mt19937_64 rng(seed);
+  for (int p = 0; p < nodes; ++p) {
+    ChildTally tally;
+    for (std::uint64_t h = 0; h < stage.hits; ++h) tally.hit(int(rng() % 4), weight(rng));
+    tally.add_to(f, f.root(p));
+  }
+  RefineReport report;
+  const auto splits = decide_splits(f, make_criterion(measure, {stage}), stage.hits, kNoLimit, report);
+  EXPECT_EQ(report.tests, std::uint64_t(nodes));  // every node was due exactly at its stage
+  EXPECT_EQ(report.splits, splits.size());
+  return double(splits.size()) / nodes;
+}
+
+// ---- stage tables -------------------------------------------------------------------------------
+
+TEST(Stages, PaperAndSingleTables) {
+  EXPECT_EQ(paper_stages(), (std::vector<Stage>{{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}}));
+  EXPECT_EQ(single_stage(), (std::vector<Stage>{{4800, 0.06}}));
+  EXPECT_EQ(single_stage().back(), paper_stages().back());
+}
+
+TEST(Stages, ChebyshevThresholdsFollowTheShareVariance) {
+  const std::vector<std::uint64_t> hits = {300, 600, 1200, 2400, 4800};
+  for (double c : {0.05, 0.1, 0.2}) {
+    const std::vector<Stage> stages = chebyshev_stages(c, hits);
+    ASSERT_EQ(stages.size(), hits.size());
+    for (std::size_t i = 0; i < hits.size(); ++i) {
+      EXPECT_EQ(stages[i].hits, hits[i]);
+      // Inverting the rule gives back the confidence: c = 3 / (n t^2).
+      EXPECT_NEAR(3.0 / (double(hits[i]) * stages[i].threshold * stages[i].threshold), c, 1e-12);
+    }
+  }
+  // Quadrupling the hits halves the threshold.
+  const auto s = chebyshev_stages(0.1, {300, 1200});
+  EXPECT_NEAR(s[0].threshold / s[1].threshold, 2.0, 1e-12);
+  EXPECT_THROW(chebyshev_stages(0.0, hits), InputError);
+  EXPECT_THROW(chebyshev_stages(1.5, hits), InputError);
+  EXPECT_THROW(chebyshev_stages(0.1, {0}), InputError);
+}
+
+// ---- false splits under uniform light ---------------------------------------------------------------
+
+// count: child share X of n hits has Var(X/p - 1) = 3/n (p = 1/4), so by Chebyshev one child exceeds
+// threshold t with probability <= 3/(n t^2), and some child of four with at most four times that.
+TEST(UniformLight, CountFalseSplitsStayBelowTheChebyshevBound) {
+  std::printf("count, uniform hits: observed split rate vs bound min(1, 4*3/(n t^2))\n");
+  for (const Stage& stage : paper_stages()) {
+    const double rate = uniform_split_rate(Measure::count, stage, 1000, stage.hits, [](auto&) { return Rgb(1, 1, 1); });
+    const double bound = std::min(1.0, 12.0 / (double(stage.hits) * stage.threshold * stage.threshold));
+    record("count_" + std::to_string(stage.hits) + "_rate", rate);
+    record("count_" + std::to_string(stage.hits) + "_bound", bound);
+    EXPECT_LE(rate, bound) << "stage " << stage.hits;
+  }
+}
+
+// multichannel: the weight of a hit is b * colour, b ~ U(0.5, 1.5). Every channel then has the same
+// shares, so the union is over the four children only. A child's weight share has (delta method, n
+// large) Var(X/p - 1) = (E[b^2] / E[b]^2) * 3/n = (13/12) * 3/n, hence the bound 4 * (13/12) * 3/(n t^2).
+TEST(UniformLight, MultichannelFalseSplitsStayBelowTheChebyshevBound) {
+  std::printf("multichannel, uniform hits, weights b*(1,0.6,0.3), b~U(0.5,1.5): rate vs bound\n");
+  const double spread = (1.0 + 1.0 / 12.0) / 1.0;  // E[b^2] / E[b]^2
+  for (const Stage& stage : paper_stages()) {
+    const double rate = uniform_split_rate(Measure::multichannel, stage, 1000, stage.hits + 1, [](auto& rng) {
+      const double b = 0.5 + std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+      return Rgb(1.0, 0.6, 0.3) * b;
+    });
+    const double bound = std::min(1.0, 4.0 * spread * 3.0 / (double(stage.hits) * stage.threshold * stage.threshold));
+    record("multichannel_" + std::to_string(stage.hits) + "_rate", rate);
+    record("multichannel_" + std::to_string(stage.hits) + "_bound", bound);
+    EXPECT_LE(rate, bound) << "stage " << stage.hits;
+  }
+}
+
+// variance: N photons are traced since the previews were created; each lands in a given child with
+// probability q (here 4q = 0.2 for the node) carrying weight b * colour, b ~ U(0.5, 1.5). D_i =
+// 4 W_i - sum W has true variance 12 N q E[w^2]; the criterion's estimate, treating the children as
+// independent, has expectation (1 - rho) times that, rho = q E[w]^2 / E[w^2]. Chebyshev then gives, per
+// child, P(|D_i| > k sigma_est) <= 1 / (k^2 (1 - rho)) = c / (1 - rho), and over four children
+// 4c / (1 - rho). (Proportional colours make the three channels one event, as above; the sampling
+// error of the variance estimate is second order at these hit counts.)
+TEST(UniformLight, VarianceFalseSplitsStayBelowTheChebyshevBound) {
+  constexpr double kNodeChance = 0.2;  // a photon lands in the node
+  const double q = kNodeChance / 4;
+  const double rho = q * 1.0 / (1.0 + 1.0 / 12.0);
+  for (double confidence : {0.1, 0.02}) {
+    std::printf("variance, confidence %.2f: rate vs bound min(1, 4c/(1-rho))\n", confidence);
+    for (const Stage& stage : paper_stages()) {
+      const int nodes = 1000;
+      const auto photons = std::uint64_t(double(stage.hits) / kNodeChance);  // stage.hits hits on average
+      Forest f = Forest::adaptive(nodes, 3);
+      std::mt19937_64 rng(stage.hits * 7 + std::uint64_t(confidence * 100));
+      std::binomial_distribution<std::uint64_t> landed(photons, kNodeChance);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      for (int p = 0; p < nodes; ++p) {
+        ChildTally tally;
+        for (std::uint64_t h = landed(rng); h > 0; --h) tally.hit(int(rng() % 4), Rgb(1.0, 0.6, 0.3) * (0.5 + u(rng)));
+        tally.add_to(f, f.root(p));
+      }
+      // Stage 1 hit: every node is due now, whatever its binomial hit count.
+      RefineReport report;
+      const auto splits =
+          decide_splits(f, make_criterion(Measure::variance, {{1, stage.threshold}}, confidence), photons, kNoLimit, report);
+      EXPECT_EQ(report.tests, std::uint64_t(nodes));
+      const double rate = double(splits.size()) / nodes;
+      const double bound = std::min(1.0, 4.0 * confidence / (1.0 - rho));
+      const std::string key = "variance_c" + std::to_string(int(confidence * 100)) + "_" + std::to_string(stage.hits);
+      record(key + "_rate", rate);
+      record(key + "_bound", bound);
+      EXPECT_LE(rate, bound) << "stage " << stage.hits;
+    }
+  }
+}
+
+// ---- real edges -------------------------------------------------------------------------------
+
+// 80% of the hits in s < 0.5: the children there get 40% each, share/p - 1 = +0.6, and the others -0.6,
+// six standard deviations (sqrt(3/300) = 0.1) at the first paper stage. Hits are fed in epochs of 50
+// through locate; returns the hits each node had when it was split (0 if never).
+std::vector<std::uint64_t> hits_at_split(const Criterion& criterion, int nodes, std::uint64_t max_hits) {
+  Forest f = Forest::adaptive(nodes, 4);
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<std::uint64_t> at(std::size_t(nodes), 0);
+  std::uint64_t photon = 0;
+  for (std::uint64_t hits = 50; hits <= max_hits; hits += 50) {
+    for (int p = 0; p < nodes; ++p)
+      for (int k = 0; k < 50; ++k, ++photon) {
+        const double s = u(rng) < 0.8 ? 0.5 * u(rng) : 0.5 + 0.5 * u(rng);
+        f.add(f.locate(p, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+      }
+    RefineReport report;
+    for (NodeId id : decide_splits(f, criterion, photon, kNoLimit, report)) {
+      if (f.node(id).depth == 0) at[std::size_t(f.node(id).patch)] = f.node(id).hits;
+      f.split(id, photon);
+    }
+  }
+  return at;
+}
+
+TEST(Edges, HitDensityStepSplitsAndMultistageSplitsItFirst) {
+  const int nodes = 50;
+  const auto single = hits_at_split(make_criterion(Measure::count, single_stage()), nodes, 5000);
+  const auto multi = hits_at_split(make_criterion(Measure::count, paper_stages()), nodes, 5000);
+  const auto variance = hits_at_split(make_criterion(Measure::variance, paper_stages()), nodes, 5000);
+  for (int p = 0; p < nodes; ++p) {
+    EXPECT_EQ(single[p], 4800u) << "single stage splits the step at its only stage";
+    EXPECT_GT(multi[p], 0u);
+    EXPECT_LE(multi[p], 600u) << "multistage splits at the 300- or 600-hit stage";
+    EXPECT_GT(variance[p], 0u);
+    EXPECT_LE(variance[p], 600u);
+  }
+}
+
+// Equal hit density (each child gets exactly a quarter: stratified, so count has nothing to see even
+// by chance), weight (1,0,0) where s < 0.5 and (0,0,1) where s >= 0.5.
+TEST(Edges, ColourOnlyEdgeSplitsMultichannelAndVarianceButNotCount) {
+  const Stage stage = single_stage().back();
+  Forest f = Forest::adaptive(1, 3);
+  for (std::uint64_t h = 0; h < stage.hits; ++h) {
+    const int c = int(h % 4);
+    hit_child(f, f.root(0), c, (c & 1) == 0 ? Rgb(1, 0, 0) : Rgb(0, 0, 1));
+  }
+  const std::uint64_t photons = 4 * stage.hits;  // the node receives a quarter of the photons
+  const NodeId root = f.root(0);
+  EXPECT_FALSE(differs(f, root, make_criterion(Measure::count, {stage}), stage, photons));
+  EXPECT_TRUE(differs(f, root, make_criterion(Measure::multichannel, {stage}), stage, photons));
+  EXPECT_TRUE(differs(f, root, make_criterion(Measure::variance, {stage}), stage, photons));
+  // Already at the first paper stage.
+  Forest early = Forest::adaptive(1, 3);
+  for (std::uint64_t h = 0; h < 300; ++h) {
+    const int c = int(h % 4);
+    hit_child(early, early.root(0), c, (c & 1) == 0 ? Rgb(1, 0, 0) : Rgb(0, 0, 1));
+  }
+  const Stage first = paper_stages().front();
+  EXPECT_TRUE(differs(early, early.root(0), make_criterion(Measure::multichannel, {first}), first, 1200));
+  EXPECT_TRUE(differs(early, early.root(0), make_criterion(Measure::variance, {first}), first, 1200));
+}
+
+// A channel no child received is skipped rather than read as a difference.
+TEST(Edges, EmptyChannelIsNoEvidence) {
+  Forest f = Forest::adaptive(1, 3);
+  for (int h = 0; h < 400; ++h) hit_child(f, f.root(0), h % 4, Rgb(0.5, 0, 0.5));
+  const Stage stage{300, 0.33};
+  EXPECT_FALSE(differs(f, f.root(0), make_criterion(Measure::multichannel, {stage}), stage, 1600));
+  EXPECT_FALSE(differs(f, f.root(0), make_criterion(Measure::variance, {stage}), stage, 1600));
+}
+
+// ---- when nodes are due -------------------------------------------------------------------------
+
+// Feeds one uniformly lit (stratified) node `step` hits at a time and returns the hits since its
+// previews at which decide_splits tested it.
+std::vector<std::uint64_t> test_points(const Criterion& criterion, std::uint64_t total, std::uint64_t step) {
+  Forest f = Forest::adaptive(1, 3);
+  std::vector<std::uint64_t> at;
+  std::uint64_t hits = 0;
+  while (hits < total) {
+    for (std::uint64_t k = 0; k < step; ++k, ++hits) hit_child(f, f.root(0), int(hits % 4), Rgb(1, 1, 1));
+    RefineReport report;
+    EXPECT_TRUE(decide_splits(f, criterion, hits, kNoLimit, report).empty());
+    if (report.tests > 0) at.push_back(hits);
+    EXPECT_LE(report.tests, 1u);
+  }
+  return at;
+}
+
+TEST(Due, EachStageOnceThenEveryMultipleOfTheLast) {
+  const std::vector<Stage> table = {{100, 0.5}, {200, 0.5}};
+  EXPECT_EQ(test_points(make_criterion(Measure::count, table), 1000, 10),
+            (std::vector<std::uint64_t>{100, 200, 400, 600, 800, 1000}));
+  EXPECT_EQ(test_points(make_criterion(Measure::count, {{100, 0.5}}), 450, 10),
+            (std::vector<std::uint64_t>{100, 200, 300, 400}));
+  EXPECT_EQ(test_points(make_criterion(Measure::count, table, 0.1, /*retest=*/false), 1000, 10),
+            (std::vector<std::uint64_t>{100, 200}));
+}
+
+TEST(Due, AnEpochCrossingSeveralStagesTestsOnceAtTheHighest) {
+  const std::vector<Stage> table = {{100, 0.5}, {200, 0.5}, {400, 0.5}};
+  // 150 at a time: due at 150 (stage 100), 300 (stage 200), 450 (stage 400), then multiples of 400.
+  EXPECT_EQ(test_points(make_criterion(Measure::count, table), 1500, 150),
+            (std::vector<std::uint64_t>{150, 300, 450, 900, 1200}));
+  // One big epoch past the whole table: a single test, next at the following multiple of 400.
+  EXPECT_EQ(test_points(make_criterion(Measure::count, table), 2000, 1000),
+            (std::vector<std::uint64_t>{1000, 2000}));
+}
+
+// The highest stage reached decides the threshold: max |share/p - 1| = 0.25 after 800 hits fails the
+// 300-hit stage (33%) but passes the 600-hit one (22%).
+TEST(Due, TheHighestStageReachedSetsTheThreshold) {
+  const std::uint64_t child_hits[4] = {250, 184, 183, 183};
+  const auto fill = [&](Forest& f) {
+    for (int c = 0; c < 4; ++c) f.add(f.node(f.root(0)).first_child + c, child_hits[c], Rgb(), Rgb());
+  };
+  Forest f = Forest::adaptive(1, 3);
+  fill(f);
+  RefineReport report;
+  EXPECT_EQ(decide_splits(f, make_criterion(Measure::count, paper_stages()), 0, kNoLimit, report),
+            (std::vector<NodeId>{f.root(0)}));
+  EXPECT_EQ(f.node(f.root(0)).next_stage, 2u);
+  Forest g = Forest::adaptive(1, 3);
+  fill(g);
+  const Stage first = paper_stages().front();
+  EXPECT_FALSE(differs(g, g.root(0), make_criterion(Measure::count, {first}), first, 0));
+}
+
+// ---- limits -------------------------------------------------------------------------------------
+
+// A step at s = 1/3 lies inside a cell at every depth, so refinement presses on to the depth limit.
+TEST(Limits, DepthLimitIsRespectedAndReported) {
+  constexpr int kMaxDepth = 3;
+  Forest f = Forest::adaptive(1, kMaxDepth);
+  const Criterion criterion = make_criterion(Measure::count, paper_stages());
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  RefineReport total;
+  std::uint64_t photon = 0;
+  for (int epoch = 0; epoch < 200; ++epoch) {
+    for (int k = 0; k < 2000; ++k, ++photon) {
+      const double s = u(rng) < 0.8 ? u(rng) / 3 : 1.0 / 3 + 2.0 * u(rng) / 3;
+      f.add(f.locate(0, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+    }
+    RefineReport report;
+    for (NodeId id : decide_splits(f, criterion, photon, kNoLimit, report)) f.split(id, photon);
+    total.merge(report);
+  }
+  EXPECT_NO_THROW(Forest::from_nodes(f.nodes(), 1, kMaxDepth));
+  std::uint64_t deepest_current = 0, interior = 0;
+  for (const Node& n : f.nodes()) {
+    EXPECT_LE(n.depth, kMaxDepth);
+    if (n.role == Role::current && n.depth == kMaxDepth) ++deepest_current;
+    if (n.role == Role::interior) ++interior;
+  }
+  EXPECT_GT(deepest_current, 0u);
+  EXPECT_EQ(total.splits, interior);
+  EXPECT_GT(total.refused_depth, 0u) << "current nodes at the limit were due but could not be tested";
+  EXPECT_GE(total.tests, total.splits);
+  std::printf("  depth limit: tests %lu splits %lu refused_depth %lu\n", (unsigned long)total.tests,
+              (unsigned long)total.splits, (unsigned long)total.refused_depth);
+}
+
+TEST(Limits, NodeLimitRefusesSplitsInIdOrder) {
+  const auto stepped = [] {
+    Forest f = Forest::adaptive(3, 6);
+    for (int p = 0; p < 3; ++p)
+      for (int c = 0; c < 4; ++c) f.add(f.node(f.root(p)).first_child + c, (c & 1) ? 100 : 1100, Rgb(), Rgb());
+    return f;
+  };
+  const Criterion criterion = make_criterion(Measure::count, paper_stages());
+  {
+    Forest f = stepped();  // 15 nodes; room for one split of 16 more
+    RefineReport report;
+    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 16, report), (std::vector<NodeId>{f.root(0)}));
+    EXPECT_EQ(report.tests, 3u);
+    EXPECT_EQ(report.splits, 1u);
+    EXPECT_EQ(report.refused_nodes, 2u);
+    EXPECT_EQ(f.size(), 15u) << "decide_splits does not split";
+  }
+  {
+    Forest f = stepped();
+    RefineReport report;
+    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 32, report), (std::vector<NodeId>{f.root(0), f.root(1)}));
+    EXPECT_EQ(report.refused_nodes, 1u);
+  }
+  {
+    Forest f = stepped();
+    RefineReport report;
+    EXPECT_TRUE(decide_splits(f, criterion, 0, f.size(), report).empty());
+    EXPECT_EQ(report.refused_nodes, 3u);
+  }
+}
+
+TEST(Limits, ReportsMerge) {
+  RefineReport a{1, 2, 3, 4}, b{10, 20, 30, 40};
+  a.merge(b);
+  EXPECT_EQ(a.tests, 11u);
+  EXPECT_EQ(a.splits, 22u);
+  EXPECT_EQ(a.refused_depth, 33u);
+  EXPECT_EQ(a.refused_nodes, 44u);
+}
+
+// ---- parse_criterion ----------------------------------------------------------------------------
+
+TEST(ParseCriterion, AcceptsEveryMeasureWithAndWithoutMultistage) {
+  RunSettings settings;
+  settings.confidence = 0.25;
+  settings.retest_after_last_stage = false;
+  const struct {
+    const char* name;
+    Measure measure;
+    bool multistage;
+  } cases[] = {
+      {"count", Measure::count, false},
+      {"multichannel", Measure::multichannel, false},
+      {"variance", Measure::variance, false},
+      {"count+multistage", Measure::count, true},
+      {"multistage+count", Measure::count, true},
+      {"multistage", Measure::count, true},
+      {"multichannel+multistage", Measure::multichannel, true},
+      {"multistage+multichannel", Measure::multichannel, true},
+      {"variance+multistage", Measure::variance, true},
+  };
+  for (const auto& c : cases) {
+    const Criterion criterion = parse_criterion(c.name, settings);
+    EXPECT_EQ(criterion.measure, c.measure) << c.name;
+    EXPECT_EQ(criterion.stages, c.multistage ? paper_stages() : single_stage()) << c.name;
+    EXPECT_DOUBLE_EQ(criterion.k, 2.0) << c.name;
+    EXPECT_FALSE(criterion.retest) << c.name;
+  }
+}
+
+TEST(ParseCriterion, UsesTheSettingsTable) {
+  RunSettings settings;
+  settings.stages = {{100, 0.4}, {1000, 0.1}};
+  EXPECT_EQ(parse_criterion("count+multistage", settings).stages, settings.stages);
+  EXPECT_EQ(parse_criterion("count", settings).stages, (std::vector<Stage>{{1000, 0.1}}));
+  EXPECT_TRUE(parse_criterion("count", settings).retest);
+  settings.stages = {{1000, 0.1}, {100, 0.4}};
+  EXPECT_THROW(parse_criterion("count", settings), InputError);
+  settings.stages = {{0, 0.1}};
+  EXPECT_THROW(parse_criterion("count", settings), InputError);
+  settings.stages = {};
+  settings.confidence = 0;
+  EXPECT_THROW(parse_criterion("variance", settings), InputError);
+}
+
+TEST(ParseCriterion, RejectsOtherNamesListingTheAccepted) {
+  const RunSettings settings;
+  for (const char* bad : {"", "uniform", "Count", "counts", "count+", "+count", "count++multistage",
+                          "count+multichannel", "multistage+multistage", "count+multistage+variance"}) {
+    try {
+      parse_criterion(bad, settings);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find("multichannel"), std::string::npos) << message;
+      EXPECT_NE(message.find("+multistage"), std::string::npos) << message;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hmcrad
