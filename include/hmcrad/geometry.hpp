@@ -3,6 +3,7 @@
 // own (s, t)), spheres analytic. Answers nearest-hit queries in terms of the scene's objects.
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include <embree3/rtcore.h>
 
@@ -21,9 +22,20 @@ struct SurfaceHit {
   Vec3 normal;           // unit geometric normal: the front side for patches and lights, outward for spheres
 };
 
+// How spheres enter the Embree scene. user_geometry (the default) keeps every surface in one Embree
+// scene, so the bare-Embree benchmark casts against exactly what the tracer sees; analytic intersects
+// the spheres in double outside Embree and clips the Embree ray with the sphere distance.
+enum class SphereMode { user_geometry, analytic };
+
+// One ray as the tracer handed it to Embree (for the bare-Embree benchmark).
+struct LoggedRay {
+  float org[3], dir[3];
+};
+
 class Geometry {
  public:
-  explicit Geometry(const Scene& scene);
+  explicit Geometry(const Scene& scene) : Geometry(scene, SphereMode::user_geometry) {}
+  Geometry(const Scene& scene, SphereMode sphere_mode);
   ~Geometry();
   Geometry(const Geometry&) = delete;
   Geometry& operator=(const Geometry&) = delete;
@@ -33,9 +45,26 @@ class Geometry {
                        double tmax = std::numeric_limits<double>::infinity()) const;
 
   RTCScene embree_scene() const { return scene_; }  // for the bare-Embree benchmark
+  RTCDevice embree_device() const { return device_; }
+
+  // Distance a new ray's origin is moved off the surface it leaves (along the normal of the side it
+  // leaves into): a few hundred float ulps of the scene's largest coordinate, so Embree's single
+  // precision never re-hits the surface just left, yet far below any feature of the scene.
+  double ray_offset() const { return ray_offset_; }
+
+  // Benchmark hook: while set, every intersect() appends its ray to *log (not thread-safe; one rank is
+  // one thread). nullptr switches logging off.
+  void set_ray_log(std::vector<LoggedRay>* log) const { ray_log_ = log; }
 
  private:
+  SurfaceHit intersect_analytic_spheres(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const;
+  void add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind kind);
+  void add_spheres();
+
   const Scene& source_;
+  SphereMode sphere_mode_ = SphereMode::user_geometry;
+  double ray_offset_ = 1e-5;
+  mutable std::vector<LoggedRay>* ray_log_ = nullptr;
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
   struct Lookup;  // Embree geomID -> (kind, index)

@@ -1,0 +1,304 @@
+#include "hmcrad/geometry.hpp"
+
+#include <xmmintrin.h>
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+// Geometry choices (measured on this machine, see bench_throughput and /work/shared/MEASURED.md):
+// - Patches and lights are RTC_GEOMETRY_TYPE_QUAD meshes, one mesh per kind, primID = index into the
+//   scene's vector. Quads beat triangle pairs by ~1.5x in Embree 3 and their hit (u, v) is the patch's
+//   own (s, t), so no barycentric conversion is needed.
+// - Spheres are analytic user geometry by default: one Embree scene then holds every surface (so a
+//   bare rtcIntersect1 loop casts against exactly what the tracer sees), the sphere stays exact (no
+//   tessellation facets in the caustic), and the user-geometry callback costs about what a
+//   tessellated sphere costs. SphereMode::analytic (sphere in double outside Embree, the Embree ray
+//   clipped at the sphere distance) is kept for comparison.
+// - The scene is built with RTC_SCENE_FLAG_ROBUST: shared quad edges (room corners, the occluder on
+//   the floor) must be watertight, or photons would leak out of the closed room.
+
+namespace hmcrad {
+
+struct Geometry::Lookup {
+  std::vector<SurfaceKind> kind_of_geom;  // by Embree geomID
+  std::vector<Vec3> patch_normal, light_normal;
+};
+
+namespace {
+
+constexpr unsigned kInvalid = RTC_INVALID_GEOMETRY_ID;
+
+void embree_error(void* /*user*/, RTCError code, const char* message) {
+  // Embree calls this from C; it must not throw. Geometry checks rtcGetDeviceError after building.
+  (void)code;
+  (void)message;
+}
+
+void check(RTCDevice device, const char* what) {
+  const RTCError e = rtcGetDeviceError(device);
+  if (e != RTC_ERROR_NONE) throw std::runtime_error(std::string("Embree error ") + std::to_string(e) + " in " + what);
+}
+
+// Nearest root of |o + t d - c| = r in (tmin, tmax). The discriminant is formed from the ray's closest
+// approach to the centre (not b^2 - ac) and the roots from the stable quadratic form, so rays that
+// start near the surface (after a reflection or refraction) keep their precision.
+bool solve_sphere(const Vec3& centre, double radius, const Vec3& o, const Vec3& d, double tmin, double tmax,
+                  double& t_hit) {
+  const Vec3 oc = o - centre;
+  const double a = dot(d, d);
+  const double b = dot(oc, d);
+  const double c = dot(oc, oc) - radius * radius;
+  const Vec3 l = oc - d * (b / a);
+  const double disc = a * (radius * radius - dot(l, l));
+  if (disc < 0) return false;
+  const double q = -b - std::copysign(std::sqrt(disc), b);
+  if (q == 0) return false;
+  double t0 = c / q, t1 = q / a;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > tmin && t0 < tmax) { t_hit = t0; return true; }
+  if (t1 > tmin && t1 < tmax) { t_hit = t1; return true; }
+  return false;
+}
+
+void sphere_bounds(const RTCBoundsFunctionArguments* args) {
+  const auto* spheres = static_cast<const std::vector<Sphere>*>(args->geometryUserPtr);
+  const Sphere& s = (*spheres)[args->primID];
+  auto lo = [](double x) { return std::nextafter(static_cast<float>(x), -FLT_MAX); };
+  auto hi = [](double x) { return std::nextafter(static_cast<float>(x), FLT_MAX); };
+  RTCBounds* b = args->bounds_o;
+  b->lower_x = lo(s.centre.x - s.radius);
+  b->lower_y = lo(s.centre.y - s.radius);
+  b->lower_z = lo(s.centre.z - s.radius);
+  b->upper_x = hi(s.centre.x + s.radius);
+  b->upper_y = hi(s.centre.y + s.radius);
+  b->upper_z = hi(s.centre.z + s.radius);
+}
+
+void sphere_intersect(const RTCIntersectFunctionNArguments* args) {
+  const auto* spheres = static_cast<const std::vector<Sphere>*>(args->geometryUserPtr);
+  const Sphere& s = (*spheres)[args->primID];
+  const unsigned N = args->N;
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, N);
+  for (unsigned i = 0; i < N; ++i) {
+    if (args->valid[i] != -1) continue;
+    const Vec3 o(RTCRayN_org_x(ray, N, i), RTCRayN_org_y(ray, N, i), RTCRayN_org_z(ray, N, i));
+    const Vec3 d(RTCRayN_dir_x(ray, N, i), RTCRayN_dir_y(ray, N, i), RTCRayN_dir_z(ray, N, i));
+    double t;
+    if (!solve_sphere(s.centre, s.radius, o, d, RTCRayN_tnear(ray, N, i), RTCRayN_tfar(ray, N, i), t)) continue;
+    const Vec3 ng = o + d * t - s.centre;
+    RTCRayN_tfar(ray, N, i) = static_cast<float>(t);
+    RTCHitN_Ng_x(hit, N, i) = static_cast<float>(ng.x);
+    RTCHitN_Ng_y(hit, N, i) = static_cast<float>(ng.y);
+    RTCHitN_Ng_z(hit, N, i) = static_cast<float>(ng.z);
+    RTCHitN_u(hit, N, i) = 0;
+    RTCHitN_v(hit, N, i) = 0;
+    RTCHitN_primID(hit, N, i) = args->primID;
+    RTCHitN_geomID(hit, N, i) = args->geomID;
+    RTCHitN_instID(hit, N, i, 0) = args->context->instID[0];
+  }
+}
+
+void sphere_occluded(const RTCOccludedFunctionNArguments* args) {
+  const auto* spheres = static_cast<const std::vector<Sphere>*>(args->geometryUserPtr);
+  const Sphere& s = (*spheres)[args->primID];
+  const unsigned N = args->N;
+  for (unsigned i = 0; i < N; ++i) {
+    if (args->valid[i] != -1) continue;
+    const Vec3 o(RTCRayN_org_x(args->ray, N, i), RTCRayN_org_y(args->ray, N, i), RTCRayN_org_z(args->ray, N, i));
+    const Vec3 d(RTCRayN_dir_x(args->ray, N, i), RTCRayN_dir_y(args->ray, N, i), RTCRayN_dir_z(args->ray, N, i));
+    double t;
+    if (solve_sphere(s.centre, s.radius, o, d, RTCRayN_tnear(args->ray, N, i), RTCRayN_tfar(args->ray, N, i), t))
+      RTCRayN_tfar(args->ray, N, i) = -INFINITY;  // Embree's "occluded" marker
+  }
+}
+
+// Largest absolute coordinate of anything in the scene (at least 1 m, so tiny scenes keep a sane offset).
+double scene_extent(const Scene& scene) {
+  double e = 1.0;
+  auto grow = [&e](const Vec3& p) { e = std::max({e, std::abs(p.x), std::abs(p.y), std::abs(p.z)}); };
+  auto grow_shape = [&](const Parallelogram& q) {
+    grow(q.origin);
+    grow(q.origin + q.edge_u);
+    grow(q.origin + q.edge_v);
+    grow(q.origin + q.edge_u + q.edge_v);
+  };
+  for (const Patch& p : scene.patches) grow_shape(p.shape);
+  for (const Light& l : scene.lights) grow_shape(l.shape);
+  for (const Sphere& s : scene.spheres) {
+    grow(s.centre + Vec3(s.radius, s.radius, s.radius));
+    grow(s.centre - Vec3(s.radius, s.radius, s.radius));
+  }
+  return e;
+}
+
+double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
+
+}  // namespace
+
+void enable_ftz_daz() {
+  // FTZ is bit 15 of MXCSR, DAZ bit 6; Embree asks for both in every tracing thread.
+  _mm_setcsr(_mm_getcsr() | 0x8040u);
+}
+
+void Geometry::add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind kind) {
+  if (shapes.empty()) return;
+  RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_QUAD);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                        3 * sizeof(float), 4 * shapes.size()));
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4,
+                                                             4 * sizeof(unsigned), shapes.size()));
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    const Parallelogram& q = shapes[i];
+    // p0 = origin, p1 = origin + u, p2 = origin + u + v, p3 = origin + v: Embree's (u, v) run along
+    // p1 - p0 and p3 - p0, i.e. they are the patch's (s, t).
+    const Vec3 p[4] = {q.origin, q.origin + q.edge_u, q.origin + q.edge_u + q.edge_v, q.origin + q.edge_v};
+    for (int k = 0; k < 4; ++k) {
+      v[12 * i + 3 * k + 0] = static_cast<float>(p[k].x);
+      v[12 * i + 3 * k + 1] = static_cast<float>(p[k].y);
+      v[12 * i + 3 * k + 2] = static_cast<float>(p[k].z);
+      idx[4 * i + k] = static_cast<unsigned>(4 * i + k);
+    }
+  }
+  rtcSetGeometryMask(g, 0xFFFFFFFFu);
+  rtcCommitGeometry(g);
+  const unsigned id = rtcAttachGeometry(scene_, g);
+  rtcReleaseGeometry(g);
+  if (lookup_->kind_of_geom.size() <= id) lookup_->kind_of_geom.resize(id + 1, SurfaceKind::none);
+  lookup_->kind_of_geom[id] = kind;
+}
+
+void Geometry::add_spheres() {
+  if (source_.spheres.empty() || sphere_mode_ != SphereMode::user_geometry) return;
+  RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER);
+  rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(source_.spheres.size()));
+  // The callbacks read the Scene's spheres in double; the Scene outlives the Geometry (source_).
+  rtcSetGeometryUserData(g, const_cast<std::vector<Sphere>*>(&source_.spheres));
+  rtcSetGeometryBoundsFunction(g, sphere_bounds, nullptr);
+  rtcSetGeometryIntersectFunction(g, sphere_intersect);
+  rtcSetGeometryOccludedFunction(g, sphere_occluded);
+  rtcSetGeometryMask(g, 0xFFFFFFFFu);
+  rtcCommitGeometry(g);
+  const unsigned id = rtcAttachGeometry(scene_, g);
+  rtcReleaseGeometry(g);
+  if (lookup_->kind_of_geom.size() <= id) lookup_->kind_of_geom.resize(id + 1, SurfaceKind::none);
+  lookup_->kind_of_geom[id] = SurfaceKind::sphere;
+}
+
+Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
+    : source_(scene), sphere_mode_(sphere_mode), lookup_(std::make_unique<Lookup>()) {
+  // One rank is one process with one tracing thread: no Embree worker threads, no pinning (pinning put
+  // two ranks on one core, see MEASURED.md).
+  device_ = rtcNewDevice("threads=1,set_affinity=0");
+  if (!device_) throw std::runtime_error("Embree: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+  rtcSetDeviceErrorFunction(device_, embree_error, nullptr);
+  scene_ = rtcNewScene(device_);
+  rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
+
+  std::vector<Parallelogram> shapes;
+  for (const Patch& p : scene.patches) {
+    shapes.push_back(p.shape);
+    lookup_->patch_normal.push_back(p.shape.normal());
+  }
+  add_quads(shapes, SurfaceKind::patch);
+  shapes.clear();
+  for (const Light& l : scene.lights) {
+    shapes.push_back(l.shape);
+    lookup_->light_normal.push_back(l.shape.normal());
+  }
+  add_quads(shapes, SurfaceKind::light);
+  add_spheres();
+  rtcCommitScene(scene_);
+  check(device_, "building the scene");
+
+  // 2^-16 of the extent is ~128 float ulps of the largest coordinate (0.08 mm in a 5 m room).
+  ray_offset_ = std::ldexp(scene_extent(scene), -16);
+}
+
+Geometry::~Geometry() {
+  if (scene_) rtcReleaseScene(scene_);
+  if (device_) rtcReleaseDevice(device_);
+}
+
+SurfaceHit Geometry::intersect_analytic_spheres(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const {
+  SurfaceHit best;
+  for (std::size_t i = 0; i < source_.spheres.size(); ++i) {
+    const Sphere& s = source_.spheres[i];
+    double t;
+    if (solve_sphere(s.centre, s.radius, origin, dir, tmin, tmax, t)) {
+      tmax = t;
+      best.kind = SurfaceKind::sphere;
+      best.index = static_cast<int>(i);
+      best.distance = t;
+    }
+  }
+  return best;
+}
+
+SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const {
+  if (ray_log_) {
+    ray_log_->push_back({{static_cast<float>(origin.x), static_cast<float>(origin.y), static_cast<float>(origin.z)},
+                         {static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z)}});
+  }
+  SurfaceHit result;
+  if (sphere_mode_ == SphereMode::analytic && !source_.spheres.empty()) {
+    result = intersect_analytic_spheres(origin, dir, tmin, tmax);
+    tmax = std::min(tmax, result.distance);
+  }
+
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = static_cast<float>(origin.x);
+  rh.ray.org_y = static_cast<float>(origin.y);
+  rh.ray.org_z = static_cast<float>(origin.z);
+  rh.ray.dir_x = static_cast<float>(dir.x);
+  rh.ray.dir_y = static_cast<float>(dir.y);
+  rh.ray.dir_z = static_cast<float>(dir.z);
+  rh.ray.tnear = static_cast<float>(tmin);
+  rh.ray.tfar = static_cast<float>(tmax);
+  rh.ray.time = 0;
+  rh.ray.mask = 0xFFFFFFFFu;  // masks are compiled into Debian's Embree: all bits set means "hit everything"
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = kInvalid;
+  rh.hit.instID[0] = kInvalid;
+  rtcIntersect1(scene_, &context, &rh);
+
+  if (rh.hit.geomID != kInvalid) {
+    result.kind = lookup_->kind_of_geom[rh.hit.geomID];
+    result.index = static_cast<int>(rh.hit.primID);
+    result.distance = rh.ray.tfar;
+  }
+  switch (result.kind) {
+    case SurfaceKind::patch:
+    case SurfaceKind::light: {
+      const bool is_patch = result.kind == SurfaceKind::patch;
+      const Parallelogram& q = is_patch ? source_.patches[result.index].shape : source_.lights[result.index].shape;
+      // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
+      // whatever the float error of Embree's distance.
+      result.s = clamp01(rh.hit.u);
+      result.t = clamp01(rh.hit.v);
+      result.point = q.point(result.s, result.t);
+      result.normal = is_patch ? lookup_->patch_normal[result.index] : lookup_->light_normal[result.index];
+      break;
+    }
+    case SurfaceKind::sphere: {
+      const Sphere& s = source_.spheres[result.index];
+      // Project onto the sphere so the next ray starts a known distance off it.
+      const Vec3 radial = normalize(origin + dir * result.distance - s.centre);
+      result.point = s.centre + radial * s.radius;
+      result.normal = radial;
+      break;
+    }
+    case SurfaceKind::none:
+      break;
+  }
+  return result;
+}
+
+}  // namespace hmcrad
