@@ -163,9 +163,11 @@ void check_fields(const std::vector<Node>& nodes, NodeId id, int patch_count, in
   const Node& n = nodes[id];
   const auto count = static_cast<NodeId>(nodes.size());
   if (!valid_role(n.role)) corrupt(id, "invalid role " + std::to_string(int(n.role)));
-  if (n.patch < 0 || n.patch >= patch_count) corrupt(id, "patch " + std::to_string(n.patch) + " out of range");
+  if (n.patch < 0 || n.patch >= patch_count)
+    corrupt(id, "patch " + std::to_string(n.patch) + " out of range");
   if (n.depth > max_depth) corrupt(id, "depth " + std::to_string(n.depth) + " exceeds the limit");
-  if (n.ix >= (1u << n.depth) || n.iy >= (1u << n.depth)) corrupt(id, "cell index out of range for its depth");
+  if (n.ix >= (1u << n.depth) || n.iy >= (1u << n.depth))
+    corrupt(id, "cell index out of range for its depth");
   if (n.parent != kNoNode && (n.parent < 0 || n.parent >= count)) corrupt(id, "parent id out of range");
   if (n.has_children() && (n.first_child <= id || n.first_child > count - 4))
     corrupt(id, "first_child " + std::to_string(n.first_child) + " out of range");
@@ -180,7 +182,8 @@ void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
   const Node& n = nodes[id];
   if (!n.has_children()) {
     if (n.role == Role::interior) corrupt(id, "interior node without children");
-    if (n.role == Role::current && n.depth < max_depth) corrupt(id, "current node below the depth limit lacks previews");
+    if (n.role == Role::current && n.depth < max_depth)
+      corrupt(id, "current node below the depth limit lacks previews");
     return;
   }
   if (n.role == Role::preview) corrupt(id, "preview node has children");
@@ -196,18 +199,21 @@ void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
     if (ch.start_photon != nodes[n.first_child].start_photon || ch.start_photon < n.start_photon)
       corrupt(id, which + " has an inconsistent start_photon");
     const bool ok_role = n.role == Role::current ? ch.role == Role::preview : ch.role != Role::preview;
-    if (!ok_role) corrupt(id, which + " has the wrong role below " + (n.role == Role::current ? "a current" : "an interior") + " node");
+    if (!ok_role)
+      corrupt(id, which + " has the wrong role below " +
+                      (n.role == Role::current ? "a current" : "an interior") + " node");
     child_hits += ch.hits;
   }
   if (child_hits != n.hits - n.preview_base)
-    corrupt(id, "children hold " + std::to_string(child_hits) + " hits, expected hits - preview_base = " +
-                    std::to_string(n.hits - n.preview_base));
+    corrupt(id, "children hold " + std::to_string(child_hits) +
+                    " hits, expected hits - preview_base = " + std::to_string(n.hits - n.preview_base));
 }
 
 }  // namespace
 
 Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_depth) {
-  if (max_depth < 0 || max_depth > kMaxTreeDepth) throw std::runtime_error("corrupt quad-tree: bad max_depth");
+  if (max_depth < 0 || max_depth > kMaxTreeDepth)
+    throw std::runtime_error("corrupt quad-tree: bad max_depth");
   if (patch_count < 0) throw std::runtime_error("corrupt quad-tree: negative patch count");
   if (nodes.size() > std::size_t(INT32_MAX)) throw std::runtime_error("corrupt quad-tree: too many nodes");
   Forest f;
@@ -230,7 +236,8 @@ Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_dept
     check_children(nodes, id, max_depth);
   }
   for (int p = 0; p < patch_count; ++p)
-    if (f.roots_[p] == kNoNode) throw std::runtime_error("corrupt quad-tree: patch " + std::to_string(p) + " has no root");
+    if (f.roots_[p] == kNoNode)
+      throw std::runtime_error("corrupt quad-tree: patch " + std::to_string(p) + " has no root");
   // With the structure above the current layer tiles each patch; check the area anyway, exactly, in
   // units of the smallest cell (4^max_depth per patch fits in 64 bits).
   std::vector<std::uint64_t> area(std::size_t(patch_count), 0);

@@ -4,13 +4,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <sstream>
+#include <utility>
 
 #include "hmcrad/errors.hpp"
 
 namespace hmcrad {
 
-std::vector<Stage> paper_stages() { return {{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}}; }
+std::vector<Stage> paper_stages() {
+  return {{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}};
+}
 
 std::vector<Stage> single_stage() { return {{4800, 0.06}}; }
 
@@ -41,6 +45,9 @@ constexpr const char* kAccepted =
     "count, multichannel, variance, each optionally with +multistage (e.g. multichannel+multistage), "
     "or multistage alone (= count+multistage)";
 
+constexpr std::pair<const char*, Measure> kMeasures[] = {
+    {"count", Measure::count}, {"multichannel", Measure::multichannel}, {"variance", Measure::variance}};
+
 [[noreturn]] void bad_method(const std::string& method, const std::string& why) {
   throw InputError("subdivision method '" + method + "': " + why + "; accepted: " + kAccepted);
 }
@@ -63,24 +70,21 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   Criterion criterion;
   std::stringstream parts(method);
   std::string part;
-  int count = 0;
+  // getline drops a trailing empty part, so check for it (and for no part at all) here.
+  if (method.empty() || method.back() == '+') bad_method(method, "empty part");
   while (std::getline(parts, part, '+')) {
-    ++count;
     if (part == "multistage") {
       if (multistage) bad_method(method, "multistage named twice");
       multistage = true;
       continue;
     }
-    Measure m;
-    if (part == "count") m = Measure::count;
-    else if (part == "multichannel") m = Measure::multichannel;
-    else if (part == "variance") m = Measure::variance;
-    else bad_method(method, "unknown part '" + part + "'");
+    const auto known = std::find_if(std::begin(kMeasures), std::end(kMeasures),
+                                    [&](const auto& entry) { return part == entry.first; });
+    if (known == std::end(kMeasures)) bad_method(method, "unknown part '" + part + "'");
     if (have_measure) bad_method(method, "more than one measure");
-    criterion.measure = m;
+    criterion.measure = known->second;
     have_measure = true;
   }
-  if (count == 0 || method.back() == '+' || (!have_measure && !multistage)) bad_method(method, "no measure");
 
   const std::vector<Stage> table = settings.stages.empty() ? paper_stages() : settings.stages;
   check_stages(table);
@@ -164,7 +168,9 @@ Due due_stage(const Node& n, const std::vector<Stage>& stages, bool retest) {
   const auto size = static_cast<std::uint32_t>(stages.size());
   const std::uint64_t since = n.hits - n.preview_base;
   const std::uint64_t last_hits = stages.back().hits;
-  const auto after_last = [&](std::uint64_t multiple) { return size + static_cast<std::uint32_t>(multiple) - 1; };
+  const auto after_last = [&](std::uint64_t multiple) {
+    return size + static_cast<std::uint32_t>(multiple) - 1;
+  };
   Due due;
   if (n.next_stage < size) {
     for (std::uint32_t j = n.next_stage; j < size; ++j)
@@ -188,9 +194,12 @@ bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const 
   const Node& n = forest.node(id);
   if (!n.has_children() || n.role != Role::current) return false;
   switch (criterion.measure) {
-    case Measure::count: return count_differs(forest, n, stage.threshold);
-    case Measure::multichannel: return multichannel_differs(forest, n, stage.threshold);
-    case Measure::variance: return variance_differs(forest, n, criterion.k, photon_now);
+    case Measure::count:
+      return count_differs(forest, n, stage.threshold);
+    case Measure::multichannel:
+      return multichannel_differs(forest, n, stage.threshold);
+    case Measure::variance:
+      return variance_differs(forest, n, criterion.k, photon_now);
   }
   return false;
 }

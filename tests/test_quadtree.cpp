@@ -158,7 +158,7 @@ TEST(Forest, SplitPromotesPreviewsAndAppendsNewOnes) {
       EXPECT_EQ(pv.hits, 0u);
     }
   }
-  EXPECT_THROW(f.split(root, 2000), std::logic_error);             // no longer current
+  EXPECT_THROW(f.split(root, 2000), std::logic_error);                       // no longer current
   EXPECT_THROW(f.split(f.node(first).first_child, 2000), std::logic_error);  // a preview
   EXPECT_THROW(f.split(NodeId(f.size()), 2000), std::logic_error);
 }
@@ -319,7 +319,8 @@ Forest sample_forest() {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const auto shower = [&](int count) {
-    for (int k = 0; k < count; ++k) f.add(f.locate(int(rng() % 2), u(rng), u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+    for (int k = 0; k < count; ++k)
+      f.add(f.locate(int(rng() % 2), u(rng), u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
   };
   shower(200);
   f.split(f.root(0), 200);

@@ -74,7 +74,8 @@ double uniform_split_rate(Measure measure, const Stage& stage, int nodes, std::u
 // ---- stage tables -------------------------------------------------------------------------------
 
 TEST(Stages, PaperAndSingleTables) {
-  EXPECT_EQ(paper_stages(), (std::vector<Stage>{{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}}));
+  EXPECT_EQ(paper_stages(),
+            (std::vector<Stage>{{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}}));
   EXPECT_EQ(single_stage(), (std::vector<Stage>{{4800, 0.06}}));
   EXPECT_EQ(single_stage().back(), paper_stages().back());
 }
@@ -105,7 +106,8 @@ TEST(Stages, ChebyshevThresholdsFollowTheShareVariance) {
 TEST(UniformLight, CountFalseSplitsStayBelowTheChebyshevBound) {
   std::printf("count, uniform hits: observed split rate vs bound min(1, 4*3/(n t^2))\n");
   for (const Stage& stage : paper_stages()) {
-    const double rate = uniform_split_rate(Measure::count, stage, 1000, stage.hits, [](auto&) { return Rgb(1, 1, 1); });
+    const double rate =
+        uniform_split_rate(Measure::count, stage, 1000, stage.hits, [](auto&) { return Rgb(1, 1, 1); });
     const double bound = std::min(1.0, 12.0 / (double(stage.hits) * stage.threshold * stage.threshold));
     record("count_" + std::to_string(stage.hits) + "_rate", rate);
     record("count_" + std::to_string(stage.hits) + "_bound", bound);
@@ -124,7 +126,8 @@ TEST(UniformLight, MultichannelFalseSplitsStayBelowTheChebyshevBound) {
       const double b = 0.5 + std::uniform_real_distribution<double>(0.0, 1.0)(rng);
       return Rgb(1.0, 0.6, 0.3) * b;
     });
-    const double bound = std::min(1.0, 4.0 * spread * 3.0 / (double(stage.hits) * stage.threshold * stage.threshold));
+    const double bound =
+        std::min(1.0, 4.0 * spread * 3.0 / (double(stage.hits) * stage.threshold * stage.threshold));
     record("multichannel_" + std::to_string(stage.hits) + "_rate", rate);
     record("multichannel_" + std::to_string(stage.hits) + "_bound", bound);
     EXPECT_LE(rate, bound) << "stage " << stage.hits;
@@ -153,17 +156,20 @@ TEST(UniformLight, VarianceFalseSplitsStayBelowTheChebyshevBound) {
       std::uniform_real_distribution<double> u(0.0, 1.0);
       for (int p = 0; p < nodes; ++p) {
         ChildTally tally;
-        for (std::uint64_t h = landed(rng); h > 0; --h) tally.hit(int(rng() % 4), Rgb(1.0, 0.6, 0.3) * (0.5 + u(rng)));
+        for (std::uint64_t h = landed(rng); h > 0; --h)
+          tally.hit(int(rng() % 4), Rgb(1.0, 0.6, 0.3) * (0.5 + u(rng)));
         tally.add_to(f, f.root(p));
       }
       // Stage 1 hit: every node is due now, whatever its binomial hit count.
       RefineReport report;
       const auto splits =
-          decide_splits(f, make_criterion(Measure::variance, {{1, stage.threshold}}, confidence), photons, kNoLimit, report);
+          decide_splits(f, make_criterion(Measure::variance, {{1, stage.threshold}}, confidence), photons,
+                        kNoLimit, report);
       EXPECT_EQ(report.tests, std::uint64_t(nodes));
       const double rate = double(splits.size()) / nodes;
       const double bound = std::min(1.0, 4.0 * confidence / (1.0 - rho));
-      const std::string key = "variance_c" + std::to_string(int(confidence * 100)) + "_" + std::to_string(stage.hits);
+      const std::string key =
+          "variance_c" + std::to_string(int(confidence * 100)) + "_" + std::to_string(stage.hits);
       record(key + "_rate", rate);
       record(key + "_bound", bound);
       EXPECT_LE(rate, bound) << "stage " << stage.hits;
@@ -341,7 +347,8 @@ TEST(Limits, NodeLimitRefusesSplitsInIdOrder) {
   const auto stepped = [] {
     Forest f = Forest::adaptive(3, 6);
     for (int p = 0; p < 3; ++p)
-      for (int c = 0; c < 4; ++c) f.add(f.node(f.root(p)).first_child + c, (c & 1) ? 100 : 1100, Rgb(), Rgb());
+      for (int c = 0; c < 4; ++c)
+        f.add(f.node(f.root(p)).first_child + c, (c & 1) ? 100 : 1100, Rgb(), Rgb());
     return f;
   };
   const Criterion criterion = make_criterion(Measure::count, paper_stages());
@@ -357,7 +364,8 @@ TEST(Limits, NodeLimitRefusesSplitsInIdOrder) {
   {
     Forest f = stepped();
     RefineReport report;
-    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 32, report), (std::vector<NodeId>{f.root(0), f.root(1)}));
+    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 32, report),
+              (std::vector<NodeId>{f.root(0), f.root(1)}));
     EXPECT_EQ(report.refused_nodes, 1u);
   }
   {

@@ -39,7 +39,7 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
 struct RefineReport {
   std::uint64_t tests = 0;            // stage tests made
   std::uint64_t splits = 0;
-  std::uint64_t refused_depth = 0;    // would have split but previews at the depth limit do not exist
+  std::uint64_t refused_depth = 0;    // due at a stage, but at the depth limit: no previews to test
   std::uint64_t refused_nodes = 0;    // would have split but the node limit was reached
   void merge(const RefineReport& o);
 };
