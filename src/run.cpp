@@ -199,8 +199,9 @@ struct Loop {
       std::printf("hmcrad: %llu photons were ended by the path-length cap (max_path_length = %d)\n",
                   (unsigned long long)t.capped_photons, scene.settings.max_path_length);
     if (state.refine.refused_depth)
-      std::printf("hmcrad: %llu splits were refused at the depth limit (max_depth = %d)\n",
-                  (unsigned long long)state.refine.refused_depth, scene.settings.max_depth);
+      std::printf("hmcrad: the depth limit was reached (max_depth = %d): %llu stage tests were skipped on leaves "
+                  "there, which have no previews to gauge them\n",
+                  scene.settings.max_depth, (unsigned long long)state.refine.refused_depth);
     if (state.refine.refused_nodes)
       std::printf("hmcrad: %llu splits were refused at the node limit (max_nodes = %llu)\n",
                   (unsigned long long)state.refine.refused_nodes, (unsigned long long)scene.settings.max_nodes);

@@ -52,13 +52,18 @@ Vec3 reflect(const Vec3& d, const Vec3& n) { return d - n * (2.0 * dot(d, n)); }
 
 namespace {
 
-// Cosine-weighted direction about unit n (Malley's method: uniform on the disc, lifted to the hemisphere).
+// Cosine-weighted direction about unit n (Malley's method): a uniform point (x, y) on the unit disc,
+// lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
+// square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
+// sincos call alone was ~15% of the tracer's time.
 Vec3 sample_cosine(const Vec3& n, PhotonRng& rng) {
-  const double u1 = rng.uniform(), u2 = rng.uniform();
-  const double r = std::sqrt(u1);
-  const double phi = 2.0 * kPi * u2;
-  const Vec3 local(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.0, 1.0 - u1)));
-  return Frame::from_normal(n).to_world(local);
+  double x, y, r2;
+  do {
+    x = 2.0 * rng.uniform() - 1.0;
+    y = 2.0 * rng.uniform() - 1.0;
+    r2 = x * x + y * y;
+  } while (r2 >= 1.0);
+  return Frame::from_normal(n).to_world(Vec3(x, y, std::sqrt(1.0 - r2)));
 }
 
 }  // namespace
