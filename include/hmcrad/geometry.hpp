@@ -22,10 +22,10 @@ struct SurfaceHit {
   Vec3 normal;           // unit geometric normal: the front side for patches and lights, outward for spheres
 };
 
-// How spheres enter the Embree scene. user_geometry (the default) keeps every surface in one Embree
-// scene, so the bare-Embree benchmark casts against exactly what the tracer sees; analytic intersects
-// the spheres in double outside Embree and clips the Embree ray with the sphere distance.
-enum class SphereMode { user_geometry, analytic };
+// How spheres are intersected. analytic (the default, measured fastest: bench_throughput) solves the
+// sphere in double outside Embree and clips the Embree ray at the sphere's distance; user_geometry
+// puts the spheres into the Embree scene as user primitives (one scene then holds every surface).
+enum class SphereMode { analytic, user_geometry };
 
 // One ray as the tracer handed it to Embree (for the bare-Embree benchmark).
 struct LoggedRay {
@@ -34,7 +34,7 @@ struct LoggedRay {
 
 class Geometry {
  public:
-  explicit Geometry(const Scene& scene) : Geometry(scene, SphereMode::user_geometry) {}
+  explicit Geometry(const Scene& scene) : Geometry(scene, SphereMode::analytic) {}
   Geometry(const Scene& scene, SphereMode sphere_mode);
   ~Geometry();
   Geometry(const Geometry&) = delete;
@@ -62,7 +62,7 @@ class Geometry {
   void add_spheres();
 
   const Scene& source_;
-  SphereMode sphere_mode_ = SphereMode::user_geometry;
+  SphereMode sphere_mode_ = SphereMode::analytic;
   double ray_offset_ = 1e-5;
   mutable std::vector<LoggedRay>* ray_log_ = nullptr;
   RTCDevice device_ = nullptr;

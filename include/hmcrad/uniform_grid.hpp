@@ -12,7 +12,8 @@ namespace hmcrad {
 
 class UniformGrid : public HitSink {
  public:
-  struct Cell {
+  // One cache line per cell: a hit touches one line (the tally's cost is the cache miss).
+  struct alignas(64) Cell {
     std::uint64_t hits = 0;
     Rgb weight;     // sum of incoming weights
     Rgb weight_sq;  // sum of squared incoming weights, per channel (for the standard error)
