@@ -11,6 +11,9 @@ namespace hmcrad::cli {
 using Action = std::function<int()>;
 
 void add_run(CLI::App& app, Action& action, int* argc, char*** argv);
+void add_probe(CLI::App& app, Action& action);
+void add_render(CLI::App& app, Action& action);
+void add_export(CLI::App& app, Action& action);
 
 // Rank of this process as the MPI launcher announces it (0 when not launched by one), so that only
 // one rank prints errors found before MPI starts.

@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
              "Run 'hmcrad COMMAND --help' for each command's options.");
   cli::Action action;
   cli::add_run(app, action, &argc, &argv);
+  cli::add_probe(app, action);
+  cli::add_render(app, action);
+  cli::add_export(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
