@@ -1,6 +1,6 @@
 // Photon-tracing throughput on one core, against a bare Embree loop casting the very same rays.
 //
-//   bench_throughput [PHOTONS] [--scene FILE] [--tracer-only]   (--tracer-only: for profiling)
+//   bench_throughput [PHOTONS] [--scene FILE] [--grid-depth D] [--tracer-only]   (--tracer-only: for profiling)
 //
 // 1. The tracer traces PHOTONS photons of scene1 into a UniformGrid (depth 5): photons/s, rays/s.
 // 2. The rays it cast are logged (origins, directions), and a loop that only calls rtcIntersect1 on
@@ -49,9 +49,11 @@ struct TracerRun {
   TraceStats stats;  // of the last repeat
 };
 
+int g_grid_depth = 5;  // --grid-depth
+
 TracerRun time_tracer(const Scene& scene, const Geometry& geometry, std::uint64_t photons) {
   const Tracer tracer(scene, geometry);
-  UniformGrid grid(scene, 5);
+  UniformGrid grid(scene, g_grid_depth);
   std::vector<double> p_rate, r_rate;
   TracerRun run;
   for (int rep = 0; rep < kRepeats; ++rep) {
@@ -111,7 +113,7 @@ ModeFigures measure(const Scene& scene, SphereMode mode, const char* label, std:
   const TracerRun tracer = time_tracer(scene, geometry, photons);
   const TraceStats& s = tracer.stats;
   std::printf("%s\n", label);
-  std::printf("  tracer, tallying into a depth-5 uniform grid:\n");
+  std::printf("  tracer, tallying into a depth-%d uniform grid:\n", g_grid_depth);
   std::printf("    photons/s %9.3f M / %9.3f M\n", tracer.photons_per_s.best * 1e-6, tracer.photons_per_s.median * 1e-6);
   std::printf("    rays/s    %9.3f M / %9.3f M   (%.2f rays, %.2f diffuse hits per photon; escaped %llu, capped %llu)\n",
               tracer.rays_per_s.best * 1e-6, tracer.rays_per_s.median * 1e-6, double(s.rays) / s.photons,
@@ -163,10 +165,12 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--scene" && i + 1 < argc) {
       scene_path = argv[++i];
+    } else if (a == "--grid-depth" && i + 1 < argc) {
+      g_grid_depth = std::atoi(argv[++i]);
     } else if (a == "--tracer-only") {
       tracer_only = true;
     } else if (a == "-h" || a == "--help") {
-      std::printf("usage: %s [PHOTONS] [--scene FILE] [--tracer-only]\n", argv[0]);
+      std::printf("usage: %s [PHOTONS] [--scene FILE] [--grid-depth D] [--tracer-only]\n", argv[0]);
       return 0;
     } else {
       photons = static_cast<std::uint64_t>(std::strtod(a.c_str(), nullptr));  // accepts 2e6

@@ -52,18 +52,18 @@ Vec3 reflect(const Vec3& d, const Vec3& n) { return d - n * (2.0 * dot(d, n)); }
 
 namespace {
 
-// Cosine-weighted direction about unit n (Malley's method): a uniform point (x, y) on the unit disc,
+// Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
 // lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
 // square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
 // sincos call alone was ~15% of the tracer's time.
-Vec3 sample_cosine(const Vec3& n, PhotonRng& rng) {
+Vec3 sample_cosine(const Frame& frame, PhotonRng& rng) {
   double x, y, r2;
   do {
     x = 2.0 * rng.uniform() - 1.0;
     y = 2.0 * rng.uniform() - 1.0;
     r2 = x * x + y * y;
   } while (r2 >= 1.0);
-  return Frame::from_normal(n).to_world(Vec3(x, y, std::sqrt(1.0 - r2)));
+  return frame.to_world(Vec3(x, y, std::sqrt(1.0 - r2)));
 }
 
 }  // namespace
@@ -88,6 +88,9 @@ Tracer::Tracer(const Scene& scene, const Geometry& geometry)
     s_max = std::max(s_max, flux.max());
   }
   light_cdf_.back() = 1.0;
+  // The frames are fixed per surface: building one per bounce put a division on every photon's path.
+  for (const Patch& p : scene.patches) patch_frame_.push_back(Frame::from_normal(p.shape.normal()));
+  for (const Light& l : scene.lights) light_frame_.push_back(Frame::from_normal(l.shape.normal()));
   for (Rgb& w : emission_weight_) w = w / s_max;
   watts_per_weight_ = s_max;
 }
@@ -104,8 +107,8 @@ void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const 
       std::upper_bound(light_cdf_.begin(), light_cdf_.end(), u_light) - light_cdf_.begin(), light_cdf_.size() - 1);
   const Parallelogram& emitter = scene_.lights[light].shape;
   const double s0 = rng.uniform(), t0 = rng.uniform();
-  const Vec3 n_light = emitter.normal();
-  Vec3 dir = sample_cosine(n_light, rng);
+  const Vec3 n_light = light_frame_[light].n;
+  Vec3 dir = sample_cosine(light_frame_[light], rng);
   Vec3 origin = emitter.point(s0, t0) + n_light * offset;
   Rgb w = emission_weight_[light];
   stats.emitted += w;
@@ -149,7 +152,7 @@ void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const 
           stats.absorbed_surfaces += w - w * patch.reflectance;
           w = w * patch.reflectance;
         }
-        dir = sample_cosine(hit.normal, rng);
+        dir = sample_cosine(patch_frame_[hit.index], rng);
         origin = hit.point + hit.normal * offset;
         break;
       }

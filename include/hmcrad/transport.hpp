@@ -52,6 +52,7 @@ class Tracer {
   double watts_per_weight_ = 1;
   std::vector<double> light_cdf_;     // light choice by power summed over channels
   std::vector<Rgb> emission_weight_;  // relative weight a photon of each light starts with
+  std::vector<Frame> patch_frame_, light_frame_;  // about each front normal, for cosine sampling
 };
 
 }  // namespace hmcrad
