@@ -206,11 +206,13 @@ void read_binary(Reader& r, SurfaceMesh& mesh) {
 void read_ascii(Reader& r, SurfaceMesh& mesh) {
   std::istringstream in(r.data.substr(r.pos));
   for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    // Read as float, the stored type, so both formats give the same values.
+    float v[6];
     unsigned c0, c1, c2;
-    Vec3& p = mesh.positions[i];
-    Rgb& b = mesh.radiosity[i];
-    if (!(in >> p.x >> p.y >> p.z >> b[0] >> b[1] >> b[2] >> c0 >> c1 >> c2) || c0 > 255 || c1 > 255 || c2 > 255)
+    if (!(in >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5] >> c0 >> c1 >> c2) || c0 > 255 || c1 > 255 || c2 > 255)
       r.fail("bad vertex " + std::to_string(i));
+    mesh.positions[i] = {v[0], v[1], v[2]};
+    mesh.radiosity[i] = {v[3], v[4], v[5]};
     mesh.colour[i] = {std::uint8_t(c0), std::uint8_t(c1), std::uint8_t(c2)};
   }
   for (std::size_t i = 0; i < mesh.faces.size(); ++i) {

@@ -1,0 +1,292 @@
+// probe and export through the command line: leaf values read back at leaf centres, CSV errors with
+// line numbers, and the PLY mesh parsed back and checked against probe at its vertices.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "hmcrad/io/h5.hpp"
+#include "hmcrad/io/ply.hpp"
+#include "hmcrad/probe.hpp"
+#include "hmcrad/solution.hpp"
+
+namespace hmcrad {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kBinary = HMCRAD_BINARY;
+const std::string kSource = HMCRAD_SOURCE_DIR;
+
+int shell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+struct ProbeRow {
+  Vec3 point;
+  std::string patch;
+  Rgb e, b;
+};
+
+// Parses probe's output, checking its header.
+std::vector<ProbeRow> parse_probe(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b");
+  std::vector<ProbeRow> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string field; std::getline(ss, field, ',');) f.push_back(field);
+    EXPECT_EQ(f.size(), 10u) << line;
+    if (f.size() != 10) continue;
+    ProbeRow r;
+    r.point = {std::stod(f[0]), std::stod(f[1]), std::stod(f[2])};
+    r.patch = f[3];
+    for (int c = 0; c < 3; ++c) {
+      r.e[c] = std::stod(f[4 + c]);
+      r.b[c] = std::stod(f[7 + c]);
+    }
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+class ProbeExportTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("hmcrad_test_probe_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    for (const char* scene : {"open-floor", "scene1"})
+      ASSERT_EQ(shell(kBinary + " run " + kSource + "/config/" + scene + ".toml --photons 100000 -q --out " +
+                      path(std::string(scene) + ".h5")),
+                0);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static std::string path(const std::string& name) { return (dir_ / name).string(); }
+
+  // Runs probe on `csv_text`; returns the exit code, stdout and stderr.
+  static int probe(const std::string& result, const std::string& csv_text, const std::string& flags,
+                   std::string& out, std::string& err) {
+    const std::string csv = path("points.csv");
+    std::ofstream(csv) << csv_text;
+    const int rc = shell(kBinary + " probe " + path(result) + " --points " + csv + " " + flags + " >" +
+                         path("out.txt") + " 2>" + path("err.txt"));
+    out = slurp(path("out.txt"));
+    err = slurp(path("err.txt"));
+    return rc;
+  }
+  static fs::path dir_;
+};
+fs::path ProbeExportTest::dir_;
+
+// Every leaf of the result, read from the file's /leaves group (not through Solution).
+struct StoredLeaves {
+  std::vector<std::int32_t> patch;
+  std::vector<double> bounds, irradiance, radiosity;  // 4 and 3 columns
+};
+
+StoredLeaves stored_leaves(const std::string& file) {
+  const h5::Group g = h5::open_file(file).open_group("leaves");
+  return {g.read<std::int32_t>("patch"), g.read<double>("bounds"), g.read<double>("irradiance"),
+          g.read<double>("radiosity")};
+}
+
+void expect_leaf_values_at_centres(const std::string& name, const std::string& result, const std::string& probe_out) {
+  const Solution solution = Solution::load(result);
+  const StoredLeaves leaves = stored_leaves(result);
+  const std::vector<ProbeRow> rows = parse_probe(probe_out);
+  ASSERT_EQ(rows.size(), leaves.patch.size()) << name;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].patch, solution.scene().patches[leaves.patch[i]].name) << name << " leaf " << i;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(rows[i].e[c], leaves.irradiance[3 * i + c]) << name << " leaf " << i;
+      EXPECT_EQ(rows[i].b[c], leaves.radiosity[3 * i + c]) << name << " leaf " << i;
+    }
+  }
+}
+
+// The centres of all leaves, in world coordinates, as CSV with the columns shuffled among others.
+std::string leaf_centre_csv(const std::string& result) {
+  const Solution solution = Solution::load(result);
+  const StoredLeaves leaves = stored_leaves(result);
+  std::string csv = "id,z,label,x,y\n";
+  char buf[200];
+  for (std::size_t i = 0; i < leaves.patch.size(); ++i) {
+    const double* b = &leaves.bounds[4 * i];
+    const Vec3 p = solution.scene().patches[leaves.patch[i]].shape.point(0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    std::snprintf(buf, sizeof buf, "%zu, %.17g ,leaf,%.17g,%.17g\n", i, p.z, p.x, p.y);
+    csv += buf;
+  }
+  return csv;
+}
+
+TEST_F(ProbeExportTest, LeafCentresReturnTheLeafValues) {
+  for (const char* scene : {"open-floor", "scene1"}) {
+    const std::string result = std::string(scene) + ".h5";
+    std::string out, err;
+    ASSERT_EQ(probe(result, leaf_centre_csv(path(result)), "", out, err), 0) << err;
+    expect_leaf_values_at_centres(scene, path(result), out);
+  }
+}
+
+TEST_F(ProbeExportTest, ABadLineIsReportedWithItsNumber) {
+  std::string out, err;
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n1,0,1\n\n2,zz,3\n", "", out, err), 2);
+  EXPECT_EQ(out, "");
+  EXPECT_NE(err.find("points.csv:4:"), std::string::npos) << err;  // blank line 3 still counts
+  EXPECT_NE(err.find("'zz'"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n1,0,1\n2,0\n", "", out, err), 2);
+  EXPECT_NE(err.find("points.csv:3:"), std::string::npos) << err;
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n1.5e,0,1\n", "", out, err), 2);
+  EXPECT_NE(err.find("points.csv:2:"), std::string::npos) << err;
+  EXPECT_EQ(probe("scene1.h5", "x,why,z\n1,0,1\n", "", out, err), 2);
+  EXPECT_NE(err.find("points.csv:1:"), std::string::npos) << err;
+  EXPECT_NE(err.find("'y'"), std::string::npos) << err;
+  EXPECT_EQ(out, "");
+}
+
+TEST_F(ProbeExportTest, APointOnNoPatchIsAnErrorNamingItsLine) {
+  std::string out, err;
+  // Line 3 floats in the middle of the room; line 4 is 1 mm above the floor.
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n2.5,0,2.5\n2.5,2,2.5\n", "", out, err), 2);
+  EXPECT_EQ(out, "");
+  EXPECT_NE(err.find("points.csv:3:"), std::string::npos) << err;
+  EXPECT_NE(err.find("no patch"), std::string::npos) << err;
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n2.5,0.001,2.5\n", "--interpolate", out, err), 2);
+  EXPECT_NE(err.find("points.csv:2:"), std::string::npos) << err;
+  // Within the 0.1 mm tolerance it is on the floor; off the floor's edge by 1 cm it is not.
+  EXPECT_EQ(probe("scene1.h5", "x,y,z\n2.5,0.00005,2.5\n", "", out, err), 0) << err;
+  EXPECT_EQ(parse_probe(out).at(0).patch, "floor");
+  EXPECT_EQ(probe("open-floor.h5", "x,y,z\n2.01,0,0\n", "", out, err), 2);
+  EXPECT_NE(err.find("points.csv:2:"), std::string::npos) << err;
+}
+
+TEST(FindPatch, PrefersTheNearestPlaneThenTheFront) {
+  Scene scene;
+  scene.patches.push_back({"up", {{0, 0, 0}, {0, 0, 1}, {1, 0, 0}}, {0.5, 0.5, 0.5}});    // y = 0 facing +y
+  scene.patches.push_back({"down", {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}}, {0.5, 0.5, 0.5}});  // y = 0 facing -y
+  scene.patches.push_back({"high", {{0, 5e-5, 0}, {0, 0, 1}, {1, 0, 0}}, {0.5, 0.5, 0.5}});
+  auto name = [&](const Vec3& p) { return scene.patches[find_patch(scene, p)->patch].name; };
+  EXPECT_EQ(name({0.5, 0, 0.5}), "up");        // on both y = 0 planes: the one whose front it is on
+  EXPECT_EQ(name({0.5, -1e-6, 0.5}), "down");  // just below: the front of "down"
+  EXPECT_EQ(name({0.5, 6e-5, 0.5}), "high");   // nearest plane
+  const std::optional<PatchPoint> p = find_patch(scene, {0.25, 0, 0.75});
+  ASSERT_TRUE(p);
+  EXPECT_DOUBLE_EQ(p->s, 0.75);  // s runs along edge_u = z
+  EXPECT_DOUBLE_EQ(p->t, 0.25);
+  EXPECT_FALSE(find_patch(scene, {1.001, 0, 0.5}));
+}
+
+// Interpolated export: shared vertices, one per triangulation vertex; their values are what the
+// interpolated probe gives at their positions.
+TEST_F(ProbeExportTest, InterpolatedPlyMatchesProbeAtItsVertices) {
+  const std::string result = path("scene1.h5");
+  const std::string ply = path("scene1.ply"), ascii = path("scene1-ascii.ply");
+  ASSERT_EQ(shell(kBinary + " export " + result + " --ply " + ply + " --interpolate -q"), 0);
+  ASSERT_EQ(shell(kBinary + " export " + result + " --ply " + ascii + " --interpolate --ascii -q"), 0);
+  EXPECT_EQ(slurp(ply).rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+  EXPECT_EQ(slurp(ascii).rfind("ply\nformat ascii 1.0\n", 0), 0u);
+  const SurfaceMesh mesh = read_ply(ply), text = read_ply(ascii);
+  // Both formats carry the same floats.
+  EXPECT_EQ(mesh.positions, text.positions);
+  EXPECT_EQ(mesh.radiosity, text.radiosity);
+  EXPECT_EQ(mesh.colour, text.colour);
+  EXPECT_EQ(mesh.faces, text.faces);
+
+  const Solution solution = Solution::load(result);
+  std::size_t vertices = 0, triangles = 0;
+  for (int p = 0; p < int(solution.scene().patches.size()); ++p) {
+    vertices += solution.triangulation(p).vertices().size();
+    triangles += solution.triangulation(p).triangles().size();
+  }
+  EXPECT_EQ(mesh.positions.size(), vertices);
+  EXPECT_EQ(mesh.faces.size(), triangles);
+
+  // Probe every leaf-centre vertex. Boundary vertices are left out: they lie on two patches' edges,
+  // and a patch's boundary corner may lie inside another patch (the occluder's bottom edge on the
+  // floor), where probe rightly answers for the other patch.
+  std::string csv = "x,y,z\n";
+  std::vector<std::size_t> probed;
+  char buf[128];
+  std::size_t base = 0;
+  for (int p = 0; p < int(solution.scene().patches.size()); ++p) {
+    const std::vector<TriVertex>& tv = solution.triangulation(p).vertices();
+    for (std::size_t i = 0; i < tv.size(); ++i) {
+      if (tv[i].kind != VertexKind::leaf_centre) continue;
+      const Vec3& x = mesh.positions[base + i];
+      const std::optional<PatchPoint> where = find_patch(solution.scene(), x);
+      ASSERT_TRUE(where && where->patch == p) << "vertex " << base + i << " is not on patch " << p;
+      std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g\n", x.x, x.y, x.z);
+      csv += buf;
+      probed.push_back(base + i);
+    }
+    base += tv.size();
+  }
+  ASSERT_GT(probed.size(), vertices / 2);
+  std::string out, err;
+  ASSERT_EQ(probe("scene1.h5", csv, "--interpolate", out, err), 0) << err;
+  const std::vector<ProbeRow> rows = parse_probe(out);
+  ASSERT_EQ(rows.size(), probed.size());
+  // The PLY holds floats: positions off by up to half a float ulp (~2e-7 m at 5 m), values rounded
+  // to 2^-24 relative; against leaves a few cm wide that moves the interpolated value by < 1e-4.
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    for (int c = 0; c < 3; ++c) {
+      const double want = mesh.radiosity[probed[k]][c];
+      EXPECT_NEAR(rows[k].b[c], want, 1e-4 * std::abs(want) + 1e-9) << "vertex " << probed[k];
+    }
+}
+
+// Constant export: each leaf its own two triangles and four vertices with the leaf's value; the
+// quad's centre is the leaf's centre, where the constant probe gives that value.
+TEST_F(ProbeExportTest, ConstantPlyHasOneQuadPerLeaf) {
+  const std::string result = path("scene1.h5");
+  const std::string ply = path("scene1-constant.ply");
+  ASSERT_EQ(shell(kBinary + " export " + result + " --ply " + ply + " -q"), 0);
+  EXPECT_EQ(shell(kBinary + " export " + result + " --ply " + ply + " -q 2>/dev/null"), 2) << "kept without --force";
+  const SurfaceMesh mesh = read_ply(ply);
+  const StoredLeaves leaves = stored_leaves(result);
+  ASSERT_EQ(mesh.positions.size(), 4 * leaves.patch.size());
+  ASSERT_EQ(mesh.faces.size(), 2 * leaves.patch.size());
+  std::string csv = "x,y,z\n";
+  char buf[128];
+  for (std::size_t q = 0; q < leaves.patch.size(); ++q) {
+    EXPECT_EQ(mesh.faces[2 * q][0], 4 * q);
+    Vec3 c;
+    for (int k = 0; k < 4; ++k) {
+      c += mesh.positions[4 * q + k] * 0.25;
+      EXPECT_EQ(mesh.radiosity[4 * q + k], mesh.radiosity[4 * q]);
+    }
+    std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g\n", c.x, c.y, c.z);
+    csv += buf;
+  }
+  std::string out, err;
+  ASSERT_EQ(probe("scene1.h5", csv, "", out, err), 0) << err;
+  const std::vector<ProbeRow> rows = parse_probe(out);
+  ASSERT_EQ(rows.size(), leaves.patch.size());
+  for (std::size_t q = 0; q < rows.size(); ++q)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_FLOAT_EQ(static_cast<float>(rows[q].b[c]), static_cast<float>(mesh.radiosity[4 * q][c])) << "quad " << q;
+}
+
+}  // namespace
+}  // namespace hmcrad
