@@ -71,17 +71,23 @@ TracerRun time_tracer(const Scene& scene, const Geometry& geometry, std::uint64_
   return run;
 }
 
-// Only rtcIntersect1 on the logged rays; the hit count keeps the loop honest.
-Figures time_bare_embree(const Geometry& geometry, const std::vector<LoggedRay>& rays, std::uint64_t& hits) {
+// Only rtcIntersect1 on the logged rays; the hit count keeps the loop honest. With `chained`, each
+// ray's origin is made to depend on the previous ray's result (by adding min(tfar, 1e30) * 0, which
+// the compiler cannot fold): the rays then run one after the other as in the tracer, where the next
+// ray needs the last hit, instead of overlapping in the out-of-order core. (Measured: within a few
+// per cent of the free loop, so the tracer/bare gap is the tracer's own work, not lost overlap.)
+Figures time_bare_embree(const Geometry& geometry, const std::vector<LoggedRay>& rays, std::uint64_t& hits,
+                         bool chained) {
   std::vector<double> rate;
   for (int rep = 0; rep < kRepeats; ++rep) {
     hits = 0;
+    float dependency = 0;
     const auto t0 = Clock::now();
     for (const LoggedRay& r : rays) {
       RTCIntersectContext context;
       rtcInitIntersectContext(&context);
       RTCRayHit rh;
-      rh.ray.org_x = r.org[0];
+      rh.ray.org_x = chained ? r.org[0] + dependency : r.org[0];
       rh.ray.org_y = r.org[1];
       rh.ray.org_z = r.org[2];
       rh.ray.dir_x = r.dir[0];
@@ -97,6 +103,7 @@ Figures time_bare_embree(const Geometry& geometry, const std::vector<LoggedRay>&
       rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
       rtcIntersect1(geometry.embree_scene(), &context, &rh);
       hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+      if (chained) dependency = std::min(rh.ray.tfar, 1e30f) * 0.0f;
     }
     rate.push_back(double(rays.size()) / seconds_since(t0));
   }
@@ -132,12 +139,17 @@ ModeFigures measure(const Scene& scene, SphereMode mode, const char* label, std:
     geometry.set_ray_log(nullptr);
   }
   std::uint64_t hits = 0;
-  const Figures bare = time_bare_embree(geometry, rays, hits);
+  const Figures bare = time_bare_embree(geometry, rays, hits, false);
   std::printf("  bare rtcIntersect1, same device and scene, the same %zu rays (%llu hit):\n", rays.size(),
               static_cast<unsigned long long>(hits));
   std::printf("    rays/s    %9.3f M / %9.3f M\n", bare.best * 1e-6, bare.median * 1e-6);
   std::printf("  tracer / bare: %.3f (best) / %.3f (median)   target >= 0.7\n", tracer.rays_per_s.best / bare.best,
               tracer.rays_per_s.median / bare.median);
+  const Figures chained = time_bare_embree(geometry, rays, hits, true);
+  std::printf("  bare, each ray waiting for the previous one's result (latency-bound like the tracer):\n");
+  std::printf("    rays/s    %9.3f M / %9.3f M   tracer / chained bare: %.3f (best) / %.3f (median)\n",
+              chained.best * 1e-6, chained.median * 1e-6, tracer.rays_per_s.best / chained.best,
+              tracer.rays_per_s.median / chained.median);
   return {tracer.rays_per_s, bare};
 }
 
