@@ -109,7 +109,7 @@ TEST(Camera, CentreRayLooksAtTheTarget) {
 }
 
 // open-floor (uniform 32 x 32 grid on the floor): the centre pixel of a narrow view onto the centre of
-// floor leaf (16, 16) must show exactly the leaf's rho E / pi (all samples fall in the leaf), and that
+// floor leaf (16, 16), next to the floor's centre (which is a corner of four leaves), must show exactly the leaf's rho E / pi (all samples fall in the leaf), and that
 // must agree with rho E_closed / pi, E_closed Lambert's form averaged over the leaf, within 4 standard
 // errors. All the leaf's photons come straight from the light with equal weights, so its estimate is
 // a count: relative standard error 1 / sqrt(hits).
