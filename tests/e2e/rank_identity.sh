@@ -5,7 +5,7 @@ source "$(dirname "$0")/lib/common.bash"
 cd "$WORK"
 photons=${HMCRAD_E2E_PHOTONS:-60000}
 for scene in scene1 scene2; do
-  for method in uniform count multichannel count+multistage multichannel+multistage variance+multistage; do
+  for method in uniform count multichannel count+multistage multichannel+multistage variance variance+multistage; do
     for np in 1 2 3 4; do
       mpirun -np $np "$HMCRAD" run "$SRC/config/$scene.toml" --method "$method" --photons "$photons" \
         --epoch-photons 5000 --out "$scene-$method-$np.h5" -q >/dev/null
