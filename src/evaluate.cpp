@@ -5,25 +5,36 @@
 
 namespace hmcrad {
 
-ErrorReport relative_rms_error(const Scene& scene, const RadiosityField& result, const RadiosityField& reference,
-                               int sample_depth) {
-  const int m = 1 << sample_depth;
-  Rgb sq, mean;
-  double area_total = 0;
+ReferenceSamples::ReferenceSamples(const Scene& scene, const RadiosityField& reference, int depth)
+    : scene_(scene), depth_(depth) {
+  const int m = 1 << depth;
   for (int p = 0; p < int(scene.patches.size()); ++p) {
     const double cell_area = scene.patches[p].shape.area() / double(m) / double(m);
-    area_total += scene.patches[p].shape.area();
+    area_ += scene.patches[p].shape.area();
     for (int j = 0; j < m; ++j)
       for (int i = 0; i < m; ++i) {
-        const double s = (i + 0.5) / m, t = (j + 0.5) / m;
-        const Rgb ref = reference(p, s, t), d = result(p, s, t) - ref;
+        values_.push_back(reference(p, (i + 0.5) / m, (j + 0.5) / m));
+        mean_ += values_.back() * cell_area;
+      }
+  }
+  mean_ = mean_ / area_;
+}
+
+ErrorReport ReferenceSamples::error(const RadiosityField& result) const {
+  const int m = 1 << depth_;
+  Rgb sq;
+  std::size_t k = 0;
+  for (int p = 0; p < int(scene_.patches.size()); ++p) {
+    const double cell_area = scene_.patches[p].shape.area() / double(m) / double(m);
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < m; ++i) {
+        const Rgb d = result(p, (i + 0.5) / m, (j + 0.5) / m) - values_[k++];
         sq += d * d * cell_area;
-        mean += ref * cell_area;
       }
   }
   ErrorReport out;
-  for (int c = 0; c < kChannels; ++c) out.channel[c] = mean[c] > 0 ? std::sqrt(sq[c] / area_total) / (mean[c] / area_total) : 0;
-  out.combined = mean.sum() > 0 ? std::sqrt(sq.sum() / 3 / area_total) / (mean.sum() / 3 / area_total) : 0;
+  for (int c = 0; c < kChannels; ++c) out.channel[c] = mean_[c] > 0 ? std::sqrt(sq[c] / area_) / mean_[c] : 0;
+  out.combined = mean_.sum() > 0 ? std::sqrt(sq.sum() / 3 / area_) / (mean_.sum() / 3) : 0;
   return out;
 }
 
@@ -50,6 +61,19 @@ Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& no
   // Only the light's front side emits: a point behind its plane gets nothing.
   if (dot(point - q.origin, q.normal()) <= 0) return {};
   return light.power * (f / q.area());
+}
+
+}  // namespace hmcrad
+
+namespace hmcrad {
+
+RadiosityField closed_form_field(const Scene& scene) {
+  return [&scene](int patch, double s, double t) {
+    const Patch& p = scene.patches[patch];
+    Rgb e;
+    for (const Light& light : scene.lights) e += closed_form_irradiance(light, p.shape.point(s, t), p.shape.normal());
+    return p.reflectance * e;
+  };
 }
 
 }  // namespace hmcrad

@@ -5,12 +5,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <cereal/archives/portable_binary.hpp>
 #include <cereal/types/vector.hpp>
 
 #include "hmcrad/errors.hpp"
+#include "hmcrad/evaluate.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/progress.hpp"
@@ -88,7 +90,19 @@ std::string check_resume(const RunFile& ck, const Scene& scene, const std::strin
   return "";
 }
 
+// A reference is only comparable if it describes the same diffuse surfaces.
+void check_same_surfaces(const Scene& reference, const Scene& scene, const std::string& path) {
+  bool same = reference.patches.size() == scene.patches.size();
+  for (std::size_t p = 0; same && p < scene.patches.size(); ++p)
+    same = reference.patches[p].name == scene.patches[p].name &&
+           reference.patches[p].shape.origin == scene.patches[p].shape.origin;
+  if (!same) throw InputError(path + ": the reference is of another scene (its patches differ); make one with 'hmcrad reference'");
+}
+
 struct Loop {
+  Loop(const Scene& s, const RunOptions& o, const Comm& c, std::string ck)
+      : scene(s), options(o), comm(c), checkpoint_path(std::move(ck)) {}
+
   const Scene& scene;
   const RunOptions& options;
   const Comm& comm;
@@ -97,6 +111,18 @@ struct Loop {
   Criterion criterion;
   RunMeta meta;
   RunState state;
+  std::unique_ptr<Solution> reference_solution;  // root only, with --reference
+  std::unique_ptr<ReferenceSamples> reference;
+  double measuring_seconds = 0;                   // spent measuring errors: not part of the run's time
+
+  // Root: the error of the current state against the reference, recorded in the epoch's history.
+  void measure(EpochRecord& record) {
+    const auto t0 = Clock::now();
+    const Solution now(RunFile{"", false, scene, meta, state});
+    record.error = reference->error(field_of(now, false)).combined;
+    record.error_interpolated = reference->error(field_of(now, true)).combined;
+    measuring_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  }
 
   void trace_epoch(const Tracer& tracer, std::uint64_t first, std::uint64_t last, EpochTally& tally,
                    ExactStats& stats) const {
@@ -131,6 +157,16 @@ struct Loop {
     return splits.size();
   }
 
+  void load_reference(const std::string& path) {
+    if (path == "closed-form") {
+      reference = std::make_unique<ReferenceSamples>(scene, closed_form_field(scene));
+      return;
+    }
+    reference_solution = std::make_unique<Solution>(Solution::load(path));
+    check_same_surfaces(reference_solution->scene(), scene, path);
+    reference = std::make_unique<ReferenceSamples>(scene, field_of(*reference_solution, false));
+  }
+
   void write_checkpoint() const {
     if (comm.is_root()) write_run_file(checkpoint_path, true, scene, meta, state);
   }
@@ -149,16 +185,23 @@ struct Loop {
     EpochTally tally;
     progress.update(state.photons_done, state.forest.current_nodes().size());
     while (state.photons_done < total) {
-      const std::uint64_t end = epoch_end(state.photons_done, total, scene.settings.epoch_photons);
+      // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
+      const std::uint64_t end = uniform && scene.settings.epoch_photons == 0
+                                    ? std::min(total, next_measure_point(state.photons_done))
+                                    : epoch_end(state.photons_done, total, scene.settings.epoch_photons);
       tally.reset(state.forest.size());
       ExactStats stats;
       trace_epoch(tracer, state.photons_done, end, tally, stats);
       const std::uint64_t splits = close_epoch(tally, stats, end);
       state.photons_done = end;
       ++state.epochs_done;
-      state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count();
+      state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count() - measuring_seconds;
       const std::uint64_t leaves = state.forest.current_nodes().size();
-      if (comm.is_root()) state.history.push_back({end, leaves, state.forest.size(), splits, state.seconds, -1, -1});
+      if (comm.is_root()) {
+        EpochRecord record{end, leaves, state.forest.size(), splits, state.seconds, -1, -1};
+        if (reference && (end == total || next_measure_point(end - 1) == end)) measure(record);
+        state.history.push_back(record);
+      }
       progress.update(end, leaves);
 
       if (end == total) break;
@@ -219,8 +262,8 @@ std::string default_checkpoint_path(const std::string& out) {
 
 int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   install_stop_handlers();
-  Loop loop{scene, options, comm,
-            options.checkpoint.empty() ? default_checkpoint_path(options.out) : options.checkpoint, false, {}, {}, {}};
+  Loop loop(scene, options, comm,
+            options.checkpoint.empty() ? default_checkpoint_path(options.out) : options.checkpoint);
   const std::string method = scene.settings.method;
   loop.meta.method = method;
   loop.meta.ranks = comm.size();
@@ -233,6 +276,18 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   }
   loop.meta.criterion = loop.criterion;
   if (agree_on_error(comm, comm.is_root() ? check_outputs(options, loop.checkpoint_path) : "")) return kExitInputError;
+
+  if (!options.reference.empty() && comm.is_root()) {
+    std::string error;
+    try {
+      loop.load_reference(options.reference);
+    } catch (const InputError& e) {
+      error = e.what();
+    }
+    if (agree_on_error(comm, error)) return kExitInputError;
+  } else if (!options.reference.empty()) {
+    if (agree_on_error(comm, "")) return kExitInputError;
+  }
 
   if (!options.resume.empty()) {
     std::string error;

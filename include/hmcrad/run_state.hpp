@@ -31,10 +31,14 @@ struct RunState {
   double seconds = 0;  // wall time spent, summed over resumed segments
 };
 
+// Photon counts 1, 2, 3, 5 x 10^k (k >= 3): where a run measures its error against a reference, and
+// where automatic epochs end, so any run is also, exactly, every shorter run of those budgets.
+std::uint64_t next_measure_point(std::uint64_t done);
+
 // The photon count at which the epoch starting at `done` ends. Fixed epochs when epoch_photons > 0;
-// otherwise epochs grow with the run (max(10^4, done/16)) so decisions are frequent early, when nodes
-// are few, and the per-epoch reduce stays a small share of the work late. It depends only on the
-// settings and `done`, never on the rank count.
+// otherwise epochs grow with the run (max(10^4, done/16), cut at the measure points) so decisions are
+// frequent early, when nodes are few, and the per-epoch reduce stays a small share of the work late.
+// It depends only on the settings and `done`, never on the rank count.
 std::uint64_t epoch_end(std::uint64_t done, std::uint64_t total, std::uint64_t epoch_photons);
 
 }  // namespace hmcrad

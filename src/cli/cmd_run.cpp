@@ -52,8 +52,8 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
   cmd->add_option("--checkpoint-every", args->options.checkpoint_every_epochs, "Checkpoint every K epochs (0 = off)");
   cmd->add_option("--checkpoint-seconds", args->options.checkpoint_seconds, "Checkpoint every T seconds (0 = off)");
   cmd->add_option("--reference", args->options.reference,
-                  "Reference result: record the error at log-spaced photon counts in the history")
-      ->check(CLI::ExistingFile);
+                  "Reference result (or 'closed-form' for open-floor): record the error at 1,2,3,5 x 10^k photons")
+      ->check(CLI::ExistingFile | CLI::IsMember({"closed-form"}));
   cmd->add_flag("--quiet,-q", args->options.quiet, "No progress output");
   cmd->footer("SIGTERM or SIGUSR1 checkpoints at the next epoch boundary and exits with code 75.\n"
               "Run on several ranks with: mpirun -np P hmcrad run SCENE.toml");

@@ -14,6 +14,8 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
 void add_export(CLI::App& app, Action& action);
+void add_error(CLI::App& app, Action& action);
+void add_reference(CLI::App& app, Action& action, int* argc, char*** argv);
 
 // Rank of this process as the MPI launcher announces it (0 when not launched by one), so that only
 // one rank prints errors found before MPI starts.

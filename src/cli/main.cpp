@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
   cli::add_probe(app, action);
   cli::add_render(app, action);
   cli::add_export(app, action);
+  cli::add_error(app, action);
+  cli::add_reference(app, action, &argc, &argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

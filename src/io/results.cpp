@@ -193,6 +193,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   run.set_attr("variance_k", meta.criterion.k);
   run.set_attr("retest_after_last_stage", std::int64_t(meta.criterion.retest));
   run.set_attr("watts_per_weight", meta.watts_per_weight);
+  run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
 
   write_forest(f.create_group("forest"), state.forest);
@@ -260,6 +261,7 @@ RunFile read_run_file(const std::string& path) {
     const h5::Group run = f.open_group("run");
     out.meta.method = run.attr_string("method");
     out.meta.watts_per_weight = run.attr_double("watts_per_weight");
+    out.meta.reference_noise = run.attr_double("reference_noise");
     out.meta.criterion.k = run.attr_double("variance_k");
     out.meta.criterion.retest = run.attr_int("retest_after_last_stage") != 0;
     std::size_t cols = 0;

@@ -19,6 +19,7 @@ struct RunMeta {
   Criterion criterion;        // unused for "uniform"
   double watts_per_weight = 1;
   int ranks = 1;
+  double reference_noise = -1;  // a reference's own relative RMS noise (hmcrad reference), -1 otherwise
 };
 
 // Writes `path` atomically (path + ".tmp", then rename). Throws std::runtime_error on failure.
