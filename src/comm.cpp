@@ -22,7 +22,6 @@ Comm::~Comm() {
 }
 
 void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
-  bytes_reduced_ += data.size() * sizeof(std::uint64_t);
   if (size_ == 1) return;
   // MPI counts are int: reduce in chunks so that very large forests still work.
   constexpr std::size_t kChunk = std::size_t(1) << 28;
@@ -36,7 +35,6 @@ void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
 void Comm::broadcast(std::string& bytes) const {
   std::uint64_t n = bytes.size();
   if (size_ > 1) MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
-  bytes_broadcast_ += sizeof(n) + n;
   if (size_ == 1) return;
   bytes.resize(n);
   if (n > 0) MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);

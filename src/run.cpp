@@ -138,10 +138,12 @@ struct Loop {
 
   // Reduce the epoch onto the root, decide there, broadcast and apply the splits everywhere.
   std::uint64_t close_epoch(EpochTally& tally, ExactStats& stats, std::uint64_t photon_now) {
+    const auto t0 = Clock::now();
     std::vector<std::uint64_t>& buffer = tally.data();
     const std::size_t tally_size = buffer.size();
     buffer.insert(buffer.end(), stats.data.begin(), stats.data.end());
     comm.reduce_sum_to_root(buffer);
+    const auto t1 = Clock::now();
     std::string bytes;
     if (comm.is_root()) {
       for (std::size_t i = 0; i < stats.data.size(); ++i) state.stats.data[i] += buffer[tally_size + i];
@@ -151,9 +153,16 @@ struct Loop {
       if (!uniform) splits = decide_splits(state.forest, criterion, photon_now, scene.settings.max_nodes, state.refine);
       bytes = serialise_splits(splits);
     }
+    const auto t2 = Clock::now();
     comm.broadcast(bytes);
     const std::vector<NodeId> splits = deserialise_splits(bytes);
     for (NodeId id : splits) state.forest.split(id, photon_now);
+    const auto t3 = Clock::now();
+    state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
+    state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
+    state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
+    state.bytes_reduced += buffer.size() * sizeof(std::uint64_t);
+    state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
     return splits.size();
   }
 

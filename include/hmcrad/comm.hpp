@@ -29,13 +29,8 @@ class Comm {
   // Ends every rank of the job with this exit code (for errors only one rank saw).
   [[noreturn]] void abort(int code) const;
 
-  // Bytes moved by this rank's reduce and broadcast calls (for the overhead benchmark).
-  std::uint64_t bytes_reduced() const { return bytes_reduced_; }
-  std::uint64_t bytes_broadcast() const { return bytes_broadcast_; }
-
  private:
   int rank_ = 0, size_ = 1;
-  mutable std::uint64_t bytes_reduced_ = 0, bytes_broadcast_ = 0;
 };
 
 }  // namespace hmcrad

@@ -29,6 +29,11 @@ struct RunState {
   RefineReport refine;
   std::vector<EpochRecord> history;
   double seconds = 0;  // wall time spent, summed over resumed segments
+
+  // Where the root's time between epochs went, and what it moved (summed over resumed segments):
+  // reduce (including waiting for the slowest rank), decide (criteria), broadcast (and applying splits).
+  double reduce_seconds = 0, decide_seconds = 0, broadcast_seconds = 0;
+  std::uint64_t bytes_reduced = 0, bytes_broadcast = 0;
 };
 
 // Photon counts 1, 2, 3, 5 x 10^k (k >= 3): where a run measures its error against a reference, and

@@ -220,6 +220,11 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   pv.set_attr("program_version", std::string(kVersion));
   pv.set_attr("ranks", std::int64_t(meta.ranks));
   pv.set_attr("seconds", state.seconds);
+  pv.set_attr("reduce_seconds", state.reduce_seconds);
+  pv.set_attr("decide_seconds", state.decide_seconds);
+  pv.set_attr("broadcast_seconds", state.broadcast_seconds);
+  pv.set_attr("bytes_reduced", std::int64_t(state.bytes_reduced));
+  pv.set_attr("bytes_broadcast", std::int64_t(state.bytes_broadcast));
   std::vector<double> seconds;
   for (const auto& r : state.history) seconds.push_back(r.seconds);
   pv.write("epoch_seconds", seconds);
@@ -292,7 +297,13 @@ RunFile read_run_file(const std::string& path) {
     const auto rep = f.open_group("refine").read<std::uint64_t>("report");
     if (rep.size() != 4) throw InputError(path + ": refine report has the wrong length");
     st.refine = {rep[0], rep[1], rep[2], rep[3]};
-    st.seconds = f.open_group("provenance").attr_double("seconds");
+    const h5::Group pv = f.open_group("provenance");
+    st.seconds = pv.attr_double("seconds");
+    st.reduce_seconds = pv.attr_double("reduce_seconds");
+    st.decide_seconds = pv.attr_double("decide_seconds");
+    st.broadcast_seconds = pv.attr_double("broadcast_seconds");
+    st.bytes_reduced = std::uint64_t(pv.attr_int("bytes_reduced"));
+    st.bytes_broadcast = std::uint64_t(pv.attr_int("bytes_broadcast"));
     return out;
   } catch (const InputError&) {
     throw;
