@@ -27,4 +27,6 @@ render() {  # render RESULT NAME [flags...]
 render scene1 scene1-constant-mesh --show-mesh
 render scene1 scene1-interpolated --interpolate
 render scene2 scene2-interpolated --interpolate
+# The scene camera does not frame the caustic: this view looks down at it and the sphere's shadow.
+render scene1 scene1-caustic --interpolate --eye 2.5 3.8 4.9 --look-at 3.4 0 3.0
 du -ch docs/images/*.png | tail -1 | sed 's/^/make-images: docs\/images total /' >&2
