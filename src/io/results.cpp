@@ -266,7 +266,7 @@ RunFile read_run_file(const std::string& path) {
     const h5::Group run = f.open_group("run");
     out.meta.method = run.attr_string("method");
     out.meta.watts_per_weight = run.attr_double("watts_per_weight");
-    out.meta.reference_noise = run.attr_double("reference_noise");
+    out.meta.reference_noise = run.has_attr("reference_noise") ? run.attr_double("reference_noise") : -1;
     out.meta.criterion.k = run.attr_double("variance_k");
     out.meta.criterion.retest = run.attr_int("retest_after_last_stage") != 0;
     std::size_t cols = 0;
@@ -299,11 +299,14 @@ RunFile read_run_file(const std::string& path) {
     st.refine = {rep[0], rep[1], rep[2], rep[3]};
     const h5::Group pv = f.open_group("provenance");
     st.seconds = pv.attr_double("seconds");
-    st.reduce_seconds = pv.attr_double("reduce_seconds");
-    st.decide_seconds = pv.attr_double("decide_seconds");
-    st.broadcast_seconds = pv.attr_double("broadcast_seconds");
-    st.bytes_reduced = std::uint64_t(pv.attr_int("bytes_reduced"));
-    st.bytes_broadcast = std::uint64_t(pv.attr_int("bytes_broadcast"));
+    // Exchange timings are provenance only: files written before they were recorded still read.
+    auto optional_double = [&](const char* name) { return pv.has_attr(name) ? pv.attr_double(name) : 0.0; };
+    auto optional_int = [&](const char* name) { return pv.has_attr(name) ? std::uint64_t(pv.attr_int(name)) : 0; };
+    st.reduce_seconds = optional_double("reduce_seconds");
+    st.decide_seconds = optional_double("decide_seconds");
+    st.broadcast_seconds = optional_double("broadcast_seconds");
+    st.bytes_reduced = optional_int("bytes_reduced");
+    st.bytes_broadcast = optional_int("bytes_broadcast");
     return out;
   } catch (const InputError&) {
     throw;
