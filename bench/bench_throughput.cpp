@@ -1,23 +1,40 @@
-// Photon-tracing throughput on one core, against a bare Embree loop casting the very same rays.
+// Photon-tracing throughput on one core, against a bare Embree loop casting the very same rays into the
+// same scene (measurements and their history: docs/performance.md).
 //
-//   bench_throughput [PHOTONS] [--scene FILE] [--grid-depth D] [--tracer-only]   (--tracer-only: for profiling)
+//   bench_throughput [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]
+//                    [--tracer-only grid|forest|adaptive|null]   (--tracer-only: one loop, for profiling)
 //
-// 1. The tracer traces PHOTONS photons of scene1 into a UniformGrid (depth 5): photons/s, rays/s.
-// 2. The rays it cast are logged (origins, directions), and a loop that only calls rtcIntersect1 on
-//    the same device and scene casts exactly those rays: rays/s, and the ratio tracer / bare, i.e. the
-//    share of the time Embree's traversal would leave for sampling, bookkeeping and tallying.
-// 3. Both of the sphere choices: analytic outside Embree (the default; its bare loop then casts against
-//    the room and box only, so the sphere test counts as tracer work) and Embree user geometry.
-// Every measurement is repeated 3 times; best and median are printed.
+// Per sphere mode (analytic: solved in double outside Embree, the default; user: Embree user geometry):
+// 1. The tracer traces PHOTONS photons of scene1, tallying
+//      grid      into a UniformGrid of depth D (5),
+//      forest    through TallySink into Forest::uniform(patches, D) (what `method = "uniform"` runs),
+//      adaptive  through TallySink into the adaptive forest a scene1 run grows in 10^6 photons (built
+//                once, untimed, by the run's own epoch loop: epoch_end, decide_splits, split).
+// 2. The rays it cast are logged (origins, directions; an untimed pass), and a bare loop casts exactly
+//    those rays into the same scene, i.e. including the sphere:
+//      analytic  the sphere test (the same double-precision test as Geometry: hmcrad::solve_sphere)
+//                followed by rtcIntersect1 with tfar clipped at the sphere: the cheapest bare loop that
+//                answers the same question as the tracer's Geometry::intersect;
+//      user      rtcIntersect1 on the scene holding the sphere as user geometry (its callback included).
+//    "chained": each ray's origin depends on the previous result, so rays run one after the other as in
+//    the tracer (latency-bound) instead of overlapping in the out-of-order core.
+//    For analytic mode the old reference (room and box only, the sphere test left out) is printed too.
+// 3. ratio = tracer rays/s / bare rays/s; the target is >= 0.7.
+// Every loop runs N (3) times, the loops alternating within each repetition (the machine is shared and
+// noisy: other jobs may run on the other core); best and median rates are printed.
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "hmcrad/geometry.hpp"
+#include "hmcrad/refine.hpp"
+#include "hmcrad/run_state.hpp"
+#include "hmcrad/tally.hpp"
 #include "hmcrad/transport.hpp"
 #include "hmcrad/uniform_grid.hpp"
 
@@ -28,9 +45,19 @@
 namespace {
 
 using namespace hmcrad;
-using Clock = std::chrono::steady_clock;
+// Timing is this thread's CPU time (CLOCK_THREAD_CPUTIME_ID): on the shared 2-core machine other jobs
+// time-slice us away, and wall time then measures them. (Cache and memory contention still count.)
+struct Clock {
+  using time_point = double;
+  static double now() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+  }
+};
 
-constexpr int kRepeats = 3;
+int g_repeats = 3;     // --repeats
+int g_grid_depth = 5;  // --grid-depth
 
 struct Figures {
   double best = 0, median = 0;
@@ -42,115 +69,179 @@ Figures summarise(std::vector<double> rates) {
   return {rates.back(), rates[rates.size() / 2]};
 }
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) { return Clock::now() - t0; }
 
-struct TracerRun {
-  Figures photons_per_s, rays_per_s;
-  TraceStats stats;  // of the last repeat
-};
+// ---- the tracer ----------------------------------------------------------------------------------------
 
-int g_grid_depth = 5;  // --grid-depth
-
-TracerRun time_tracer(const Scene& scene, const Geometry& geometry, std::uint64_t photons) {
-  const Tracer tracer(scene, geometry);
-  UniformGrid grid(scene, g_grid_depth);
-  std::vector<double> p_rate, r_rate;
-  TracerRun run;
-  for (int rep = 0; rep < kRepeats; ++rep) {
-    grid.clear();
-    TraceStats stats;
-    const auto t0 = Clock::now();
-    for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, grid, stats);
-    const double dt = seconds_since(t0);
-    p_rate.push_back(double(stats.photons) / dt);
-    r_rate.push_back(double(stats.rays) / dt);
-    run.stats = stats;
-  }
-  run.photons_per_s = summarise(p_rate);
-  run.rays_per_s = summarise(r_rate);
-  return run;
+// One timed pass of photons [0, photons) into `sink`: rays/s. The sink is the static type the callers
+// use (UniformGrid, TallySink), so the tracer's path for it is the one run.cpp gets.
+template <class Sink>
+double trace_pass(const Tracer& tracer, Sink& sink, std::uint64_t photons, TraceStats& stats) {
+  stats = TraceStats{};
+  const auto t0 = Clock::now();
+  for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
+  return double(stats.rays) / seconds_since(t0);
 }
 
-// Only rtcIntersect1 on the logged rays; the hit count keeps the loop honest. With `chained`, each
-// ray's origin is made to depend on the previous ray's result (by adding min(tfar, 1e30) * 0, which
-// the compiler cannot fold): the rays then run one after the other as in the tracer, where the next
-// ray needs the last hit, instead of overlapping in the out-of-order core. (Measured: within a few
-// per cent of the free loop, so the tracer/bare gap is the tracer's own work, not lost overlap.)
-Figures time_bare_embree(const Geometry& geometry, const std::vector<LoggedRay>& rays, std::uint64_t& hits,
-                         bool chained) {
-  std::vector<double> rate;
-  for (int rep = 0; rep < kRepeats; ++rep) {
-    hits = 0;
-    float dependency = 0;
-    const auto t0 = Clock::now();
-    for (const LoggedRay& r : rays) {
-      RTCIntersectContext context;
-      rtcInitIntersectContext(&context);
-      RTCRayHit rh;
-      rh.ray.org_x = chained ? r.org[0] + dependency : r.org[0];
-      rh.ray.org_y = r.org[1];
-      rh.ray.org_z = r.org[2];
-      rh.ray.dir_x = r.dir[0];
-      rh.ray.dir_y = r.dir[1];
-      rh.ray.dir_z = r.dir[2];
-      rh.ray.tnear = 0;
-      rh.ray.tfar = INFINITY;
-      rh.ray.time = 0;
-      rh.ray.mask = 0xFFFFFFFFu;
-      rh.ray.id = 0;
-      rh.ray.flags = 0;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(geometry.embree_scene(), &context, &rh);
-      hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-      if (chained) dependency = std::min(rh.ray.tfar, 1e30f) * 0.0f;
+// ---- the bare loops ----------------------------------------------------------------------------------------
+
+enum class Bare { embree_only, sphere_then_embree };
+
+// Only the intersection work on the logged rays; the hit count keeps the loop honest. With `chained`,
+// each ray's origin is made to depend on the previous ray's result (by adding min(tfar, 1e30) * 0, which
+// the compiler cannot fold).
+double bare_pass(const Geometry& geometry, const Scene& scene, const std::vector<LoggedRay>& rays, Bare kind,
+                 bool chained, std::uint64_t& hits) {
+  const RTCScene rtc = geometry.embree_scene();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  hits = 0;
+  float dependency = 0;
+  const auto t0 = Clock::now();
+  for (const LoggedRay& r : rays) {
+    RTCRayHit rh;
+    rh.ray.org_x = chained ? r.org[0] + dependency : r.org[0];
+    rh.ray.org_y = r.org[1];
+    rh.ray.org_z = r.org[2];
+    rh.ray.dir_x = r.dir[0];
+    rh.ray.dir_y = r.dir[1];
+    rh.ray.dir_z = r.dir[2];
+    rh.ray.tnear = 0;
+    rh.ray.tfar = INFINITY;
+    bool sphere_hit = false;
+    if (kind == Bare::sphere_then_embree) {
+      const Vec3 o(rh.ray.org_x, r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
+      double tmax = INFINITY, t;
+      for (const Sphere& s : scene.spheres)
+        if (solve_sphere(s.centre, s.radius, o, d, 0.0, tmax, t)) tmax = t, sphere_hit = true;
+      rh.ray.tfar = static_cast<float>(tmax);
     }
-    rate.push_back(double(rays.size()) / seconds_since(t0));
+    rh.ray.time = 0;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(rtc, &context, &rh);
+    hits += sphere_hit || rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    if (chained) dependency = std::min(rh.ray.tfar, 1e30f) * 0.0f;
   }
-  return summarise(rate);
+  return double(rays.size()) / seconds_since(t0);
 }
 
-struct ModeFigures {
-  Figures tracer, bare;
+// ---- the adaptive forest ------------------------------------------------------------------------------------
+
+// The forest a run of scene1 grows in `photons` photons: the run's epoch loop on one rank (epoch_end,
+// TallySink, EpochTally::add_to, decide_splits, Forest::split), untimed.
+Forest grow_adaptive_forest(const Scene& scene, const Tracer& tracer, std::uint64_t photons) {
+  Forest forest = Forest::adaptive(static_cast<int>(scene.patches.size()), scene.settings.max_depth);
+  const Criterion criterion = parse_criterion(scene.settings.method, scene.settings);
+  RefineReport report;
+  EpochTally tally;
+  TraceStats stats;
+  for (std::uint64_t done = 0; done < photons;) {
+    const std::uint64_t end = epoch_end(done, photons, scene.settings.epoch_photons);
+    tally.reset(forest.size());
+    TallySink sink(forest, tally);
+    for (std::uint64_t i = done; i < end; ++i) tracer.trace(i, sink, stats);
+    tally.add_to(forest);
+    for (NodeId id : decide_splits(forest, criterion, end, scene.settings.max_nodes, report)) forest.split(id, end);
+    done = end;
+  }
+  return forest;
+}
+
+std::string depth_histogram(const Forest& forest) {
+  std::vector<std::uint64_t> leaves(forest.max_depth() + 1, 0);
+  for (NodeId id : forest.current_nodes()) ++leaves[forest.node(id).depth];
+  std::string out;
+  for (std::size_t d = 0; d < leaves.size(); ++d)
+    if (leaves[d]) out += " d" + std::to_string(d) + ":" + std::to_string(leaves[d]);
+  return out;
+}
+
+// ---- one sphere mode -------------------------------------------------------------------------------------
+
+struct Series {
+  Series(std::string l, std::function<double()> p) : label(std::move(l)), pass(std::move(p)) {}
+  std::string label;
+  std::function<double()> pass;  // one timed pass: rays/s
+  std::vector<double> rates;
+  Figures figures() const { return summarise(rates); }
 };
 
-// The tracer with one sphere mode, then a bare Embree loop on the same Geometry casting its rays.
-ModeFigures measure(const Scene& scene, SphereMode mode, const char* label, std::uint64_t photons) {
-  const Geometry geometry(scene, mode);
-  const TracerRun tracer = time_tracer(scene, geometry, photons);
-  const TraceStats& s = tracer.stats;
-  std::printf("%s\n", label);
-  std::printf("  tracer, tallying into a depth-%d uniform grid:\n", g_grid_depth);
-  std::printf("    photons/s %9.3f M / %9.3f M\n", tracer.photons_per_s.best * 1e-6, tracer.photons_per_s.median * 1e-6);
-  std::printf("    rays/s    %9.3f M / %9.3f M   (%.2f rays, %.2f diffuse hits per photon; escaped %llu, capped %llu)\n",
-              tracer.rays_per_s.best * 1e-6, tracer.rays_per_s.median * 1e-6, double(s.rays) / s.photons,
-              double(s.diffuse_hits) / s.photons, static_cast<unsigned long long>(s.escaped_photons),
-              static_cast<unsigned long long>(s.capped_photons));
+void print_rate(const Series& s, const char* extra = "") {
+  const Figures f = s.figures();
+  std::printf("  %-62s %8.3f M / %8.3f M rays/s%s\n", s.label.c_str(), f.best * 1e-6, f.median * 1e-6, extra);
+}
 
-  // Log the same photons' rays (an untimed pass), then cast exactly those with nothing else.
+void print_ratio(const Series& tracer, const Series& bare) {
+  const Figures t = tracer.figures(), b = bare.figures();
+  std::printf("    %-30s / %-28s %.3f (best) / %.3f (median)\n", tracer.label.substr(0, 30).c_str(),
+              bare.label.substr(0, 28).c_str(), t.best / b.best, t.median / b.median);
+}
+
+void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::uint64_t photons) {
+  const bool analytic = mode == SphereMode::analytic;
+  const Geometry geometry(scene, mode);
+  const Tracer tracer(scene, geometry);
+  std::printf("\n== sphere %s ==\n", analytic ? "analytic outside Embree (the default)" : "as Embree user geometry");
+
+  // Log the photons' rays (an untimed pass) for the bare loops.
   std::vector<LoggedRay> rays;
-  rays.reserve(s.rays);
+  TraceStats stats;
   {
-    const Tracer t(scene, geometry);
     fixtures::NullSink sink;
-    TraceStats unused;
     geometry.set_ray_log(&rays);
-    for (std::uint64_t i = 0; i < photons; ++i) t.trace(i, sink, unused);
+    for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
     geometry.set_ray_log(nullptr);
   }
-  std::uint64_t hits = 0;
-  const Figures bare = time_bare_embree(geometry, rays, hits, false);
-  std::printf("  bare rtcIntersect1, same device and scene, the same %zu rays (%llu hit):\n", rays.size(),
-              static_cast<unsigned long long>(hits));
-  std::printf("    rays/s    %9.3f M / %9.3f M\n", bare.best * 1e-6, bare.median * 1e-6);
-  std::printf("  tracer / bare: %.3f (best) / %.3f (median)   target >= 0.7\n", tracer.rays_per_s.best / bare.best,
-              tracer.rays_per_s.median / bare.median);
-  const Figures chained = time_bare_embree(geometry, rays, hits, true);
-  std::printf("  bare, each ray waiting for the previous one's result (latency-bound like the tracer):\n");
-  std::printf("    rays/s    %9.3f M / %9.3f M   tracer / chained bare: %.3f (best) / %.3f (median)\n",
-              chained.best * 1e-6, chained.median * 1e-6, tracer.rays_per_s.best / chained.best,
-              tracer.rays_per_s.median / chained.median);
-  return {tracer.rays_per_s, bare};
+  std::printf("  %llu photons, %zu rays (%.3f per photon), %.3f diffuse hits per photon, escaped %llu, capped %llu\n",
+              (unsigned long long)stats.photons, rays.size(), double(stats.rays) / stats.photons,
+              double(stats.diffuse_hits) / stats.photons, (unsigned long long)stats.escaped_photons,
+              (unsigned long long)stats.capped_photons);
+
+  UniformGrid grid(scene, g_grid_depth);
+  const Forest uniform = Forest::uniform(static_cast<int>(scene.patches.size()), g_grid_depth);
+  EpochTally uniform_tally, adaptive_tally;
+  TallySink uniform_sink(uniform, uniform_tally), adaptive_sink(adaptive, adaptive_tally);
+  std::uint64_t hits_bare = 0, hits_chained = 0, hits_old = 0;
+  const Bare honest = analytic ? Bare::sphere_then_embree : Bare::embree_only;
+  const std::string bare_what = analytic ? "sphere test + rtcIntersect1" : "rtcIntersect1 (user-geometry sphere)";
+  const std::string d = std::to_string(g_grid_depth);
+
+  std::vector<Series> series;
+  series.emplace_back("tracer -> UniformGrid depth " + d, [&] { grid.clear(); return trace_pass(tracer, grid, photons, stats); });
+  series.emplace_back("bare " + bare_what, [&] { return bare_pass(geometry, scene, rays, honest, false, hits_bare); });
+  series.emplace_back("tracer -> TallySink, Forest::uniform depth " + d, [&] {
+                      uniform_tally.reset(uniform.size());
+                      return trace_pass(tracer, uniform_sink, photons, stats);
+                    });
+  series.emplace_back("bare " + bare_what + ", chained",
+                    [&] { return bare_pass(geometry, scene, rays, honest, true, hits_chained); });
+  series.emplace_back("tracer -> TallySink, adaptive forest", [&] {
+                      adaptive_tally.reset(adaptive.size());
+                      return trace_pass(tracer, adaptive_sink, photons, stats);
+                    });
+  if (analytic && !scene.spheres.empty())
+    series.emplace_back("old reference: rtcIntersect1 on room and box only (no sphere)",
+                      [&] { return bare_pass(geometry, scene, rays, Bare::embree_only, false, hits_old); });
+
+  for (int rep = 0; rep < g_repeats; ++rep)
+    for (Series& s : series) s.rates.push_back(s.pass());
+
+  std::printf("  rates, best / median of %d (loops alternating):\n", g_repeats);
+  for (const Series& s : series) print_rate(s);
+  std::printf("  bare hits: %llu of %zu rays (chained %llu)\n", (unsigned long long)hits_bare, rays.size(),
+              (unsigned long long)hits_chained);
+  std::printf("  ratio tracer / bare (target >= 0.7):\n");
+  for (int t : {0, 2, 4}) print_ratio(series[t], series[1]);
+  std::printf("  ratio tracer / chained bare:\n");
+  for (int t : {0, 2, 4}) print_ratio(series[t], series[3]);
+  if (series.size() > 5) {
+    std::printf("  ratio against the old reference (no sphere in the bare loop):\n");
+    print_ratio(series[0], series[5]);
+  }
 }
 
 Scene load_or_build_scene1(std::string path) {
@@ -171,18 +262,22 @@ Scene load_or_build_scene1(std::string path) {
 
 int main(int argc, char** argv) {
   std::uint64_t photons = 2000000;
-  std::string scene_path;
-  bool tracer_only = false;
+  std::string scene_path, tracer_only, mode = "both";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--scene" && i + 1 < argc) {
       scene_path = argv[++i];
     } else if (a == "--grid-depth" && i + 1 < argc) {
       g_grid_depth = std::atoi(argv[++i]);
-    } else if (a == "--tracer-only") {
-      tracer_only = true;
+    } else if (a == "--repeats" && i + 1 < argc) {
+      g_repeats = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--mode" && i + 1 < argc) {
+      mode = argv[++i];
+    } else if (a == "--tracer-only" && i + 1 < argc) {
+      tracer_only = argv[++i];
     } else if (a == "-h" || a == "--help") {
-      std::printf("usage: %s [PHOTONS] [--scene FILE] [--grid-depth D] [--tracer-only]\n", argv[0]);
+      std::printf("usage: %s [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]\n"
+                  "       [--tracer-only grid|forest|adaptive|null]\n", argv[0]);
       return 0;
     } else {
       photons = static_cast<std::uint64_t>(std::strtod(a.c_str(), nullptr));  // accepts 2e6
@@ -190,18 +285,42 @@ int main(int argc, char** argv) {
   }
   enable_ftz_daz();
   const Scene scene = load_or_build_scene1(scene_path);
-  std::printf("photons: %llu, one core, %d repeats (best / median)\n", static_cast<unsigned long long>(photons),
-              kRepeats);
+  std::printf("photons: %llu, one core, %d repetitions (best / median), thread CPU time\n", (unsigned long long)photons, g_repeats);
 
-  if (tracer_only) {
-    const Geometry geometry(scene);
-    const TracerRun run = time_tracer(scene, geometry, photons);
-    std::printf("tracer rays/s %.3f M / %.3f M\n", run.rays_per_s.best * 1e-6, run.rays_per_s.median * 1e-6);
+  const Geometry analytic_geometry(scene);
+  const Forest adaptive = grow_adaptive_forest(scene, Tracer(scene, analytic_geometry), 1000000);
+  std::printf("adaptive forest after 10^6 photons (method %s): %zu nodes, %zu current; current per depth:%s\n",
+              scene.settings.method.c_str(), adaptive.size(), adaptive.current_nodes().size(),
+              depth_histogram(adaptive).c_str());
+
+  if (!tracer_only.empty()) {
+    const SphereMode m = mode == "user" ? SphereMode::user_geometry : SphereMode::analytic;
+    const Geometry geometry(scene, m);
+    const Tracer tracer(scene, geometry);
+    TraceStats stats;
+    std::vector<double> rates;
+    UniformGrid grid(scene, g_grid_depth);
+    const Forest uniform = Forest::uniform(static_cast<int>(scene.patches.size()), g_grid_depth);
+    EpochTally tally;
+    fixtures::NullSink null_sink;
+    for (int rep = 0; rep < g_repeats; ++rep) {
+      if (tracer_only == "grid") {
+        grid.clear();
+        rates.push_back(trace_pass(tracer, grid, photons, stats));
+      } else if (tracer_only == "forest" || tracer_only == "adaptive") {
+        const Forest& f = tracer_only == "forest" ? uniform : adaptive;
+        tally.reset(f.size());
+        TallySink sink(f, tally);
+        rates.push_back(trace_pass(tracer, sink, photons, stats));
+      } else {
+        rates.push_back(trace_pass(tracer, null_sink, photons, stats));
+      }
+    }
+    const Figures f = summarise(rates);
+    std::printf("tracer -> %s: %.3f M / %.3f M rays/s\n", tracer_only.c_str(), f.best * 1e-6, f.median * 1e-6);
     return 0;
   }
-  const ModeFigures a = measure(scene, SphereMode::analytic, "sphere analytic outside Embree (default)", photons);
-  const ModeFigures u = measure(scene, SphereMode::user_geometry, "sphere as Embree user geometry", photons);
-  std::printf("sphere choice, tracer rays/s analytic / user geometry: %.3f (best) / %.3f (median)\n",
-              a.tracer.best / u.tracer.best, a.tracer.median / u.tracer.median);
+  if (mode != "user") measure(scene, SphereMode::analytic, adaptive, photons);
+  if (mode != "analytic") measure(scene, SphereMode::user_geometry, adaptive, photons);
   return 0;
 }

@@ -43,29 +43,6 @@ void check(RTCDevice device, const char* what) {
   if (e != RTC_ERROR_NONE) throw std::runtime_error(std::string("Embree error ") + std::to_string(e) + " in " + what);
 }
 
-// Nearest root of |o + t d - c| = r in (tmin, tmax). The discriminant b^2 - a c is formed as
-// a r^2 - |oc x d|^2 (the ray's perpendicular distance to the centre, no cancellation of two large
-// terms, no division) and the roots from the stable quadratic form, so rays that start near the
-// surface (after a reflection or refraction) keep their precision. Most rays miss: they leave at the
-// discriminant test.
-bool solve_sphere(const Vec3& centre, double radius, const Vec3& o, const Vec3& d, double tmin, double tmax,
-                  double& t_hit) {
-  const Vec3 oc = o - centre;
-  const double a = dot(d, d);
-  const Vec3 perp = cross(oc, d);
-  const double disc = a * radius * radius - dot(perp, perp);
-  if (disc < 0) return false;
-  const double b = dot(oc, d);
-  const double c = dot(oc, oc) - radius * radius;
-  const double q = -b - std::copysign(std::sqrt(disc), b);
-  if (q == 0) return false;
-  double t0 = c / q, t1 = q / a;
-  if (t0 > t1) std::swap(t0, t1);
-  if (t0 > tmin && t0 < tmax) { t_hit = t0; return true; }
-  if (t1 > tmin && t1 < tmax) { t_hit = t1; return true; }
-  return false;
-}
-
 void sphere_bounds(const RTCBoundsFunctionArguments* args) {
   const auto* spheres = static_cast<const std::vector<Sphere>*>(args->geometryUserPtr);
   const Sphere& s = (*spheres)[args->primID];

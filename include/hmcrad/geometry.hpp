@@ -1,7 +1,9 @@
 #pragma once
 // The Embree scene built from a Scene: patches and lights as quads (whose hit (u, v) is the patch's
 // own (s, t)), spheres analytic. Answers nearest-hit queries in terms of the scene's objects.
+#include <cmath>
 #include <limits>
+#include <utility>
 #include <memory>
 #include <vector>
 
@@ -31,6 +33,29 @@ enum class SphereMode { analytic, user_geometry };
 struct LoggedRay {
   float org[3], dir[3];
 };
+
+// Nearest root of |o + t d - c| = r in (tmin, tmax). The discriminant b^2 - a c is formed as
+// a r^2 - |oc x d|^2 (the ray's perpendicular distance to the centre, no cancellation of two large
+// terms, no division) and the roots from the stable quadratic form, so rays that start near the
+// surface (after a reflection or refraction) keep their precision. Most rays miss: they leave at the
+// discriminant test.
+inline bool solve_sphere(const Vec3& centre, double radius, const Vec3& o, const Vec3& d, double tmin, double tmax,
+                  double& t_hit) {
+  const Vec3 oc = o - centre;
+  const double a = dot(d, d);
+  const Vec3 perp = cross(oc, d);
+  const double disc = a * radius * radius - dot(perp, perp);
+  if (disc < 0) return false;
+  const double b = dot(oc, d);
+  const double c = dot(oc, oc) - radius * radius;
+  const double q = -b - std::copysign(std::sqrt(disc), b);
+  if (q == 0) return false;
+  double t0 = c / q, t1 = q / a;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > tmin && t0 < tmax) { t_hit = t0; return true; }
+  if (t1 > tmin && t1 < tmax) { t_hit = t1; return true; }
+  return false;
+}
 
 class Geometry {
  public:
