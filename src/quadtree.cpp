@@ -1,6 +1,7 @@
 // The forest of quad-trees: construction, lookup, tallies, splits and validation (paper section 2).
 #include "hmcrad/quadtree.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -20,15 +21,6 @@ Node make_root(int patch) {
   root.patch = patch;
   root.role = Role::current;
   return root;
-}
-
-// Child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
-// midline goes high, so s == 1 ends in the last cell.
-int child_index(const Node& n, double s, double t) {
-  const double scale = double(1u << (n.depth + 1));
-  const double s_mid = double(2 * n.ix + 1) / scale;
-  const double t_mid = double(2 * n.iy + 1) / scale;
-  return (s >= s_mid ? 1 : 0) + (t >= t_mid ? 2 : 0);
 }
 
 double clamp_unit(double x) {
@@ -57,7 +49,7 @@ NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) 
   return first;
 }
 
-Forest Forest::adaptive(int patch_count, int max_depth) {
+Forest Forest::adaptive(int patch_count, int max_depth, int min_depth) {
   check_depth(max_depth, "max_depth");
   if (patch_count < 0) throw std::invalid_argument("negative patch count");
   Forest f;
@@ -69,6 +61,9 @@ Forest Forest::adaptive(int patch_count, int max_depth) {
     f.roots_.push_back(root);
     if (max_depth > 0) f.add_children(root, Role::preview, 0);
   }
+  // Start below the root where asked: every current node is split, level by level, before photon 0.
+  for (int level = 0; level < std::min(min_depth, max_depth); ++level)
+    for (NodeId id : f.current_nodes()) f.split(id, 0);
   return f;
 }
 
@@ -91,11 +86,20 @@ Forest Forest::uniform(int patch_count, int depth) {
   return f;
 }
 
+// Child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
+// midline goes high, so s == 1 ends in the last cell. Computed by bits: with S = floor(s 2^30) (s == 1
+// taken as 2^30 - 1), a node at depth d that contains s has ix = S >> (30 - d), and s is on the high
+// side of its s-midline exactly when bit 29 - d of S is set (s >= (2 ix + 1) / 2^(d+1) <=>
+// floor(s 2^(d+1)) = 2 ix + 1; scaling by a power of two is exact). Before, the comparisons with
+// s_mid = (2 ix + 1) / 2^(d+1) put two divisions per level on the descent's dependency chain; the
+// nodes found are the same (docs/performance.md).
 NodeId Forest::locate(int patch, double s, double t) const {
-  s = clamp_unit(s);
-  t = clamp_unit(t);
+  constexpr std::uint32_t kTop = (1u << kMaxTreeDepth) - 1;
+  const std::uint32_t S = std::min(static_cast<std::uint32_t>(clamp_unit(s) * 0x1p30), kTop);
+  const std::uint32_t T = std::min(static_cast<std::uint32_t>(clamp_unit(t) * 0x1p30), kTop);
   NodeId id = roots_.at(patch);
-  while (nodes_[id].has_children()) id = nodes_[id].first_child + child_index(nodes_[id], s, t);
+  for (int bit = kMaxTreeDepth - 1; nodes_[id].has_children(); --bit)
+    id = nodes_[id].first_child + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
   return id;
 }
 

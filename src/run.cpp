@@ -311,7 +311,7 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   } else {
     const int patches = int(scene.patches.size());
     loop.state.forest = loop.uniform ? Forest::uniform(patches, scene.settings.grid_depth)
-                                     : Forest::adaptive(patches, scene.settings.max_depth);
+                                     : Forest::adaptive(patches, scene.settings.max_depth, scene.settings.min_depth);
   }
   return loop.execute();
 }

@@ -71,7 +71,7 @@ namespace {
 constexpr std::string_view kTopLevel[] = {"run", "camera", "patch", "box", "light", "sphere"};
 // clang-format off
 constexpr std::string_view kRunKeys[] = {
-    "photons", "seed", "method", "grid_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
+    "photons", "seed", "method", "grid_depth", "min_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
     "absorption", "max_path_length", "stages", "confidence", "retest_after_last_stage", "epoch_photons"};
 // clang-format on
 constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "reflectance"};
@@ -431,6 +431,7 @@ class Reader {
     count("seed", 0, kMax, s.seed);
     count("grid_depth", 0, kMaxDepth, s.grid_depth);
     count("max_depth", 0, kMaxDepth, s.max_depth);
+    count("min_depth", 0, 8, s.min_depth);
     count("max_nodes", 1, kMax, s.max_nodes);
     count("max_path_length", 1, std::numeric_limits<int>::max(), s.max_path_length);
     count("epoch_photons", 0, kMax, s.epoch_photons);

@@ -403,3 +403,30 @@ TEST(FromNodes, RejectsCorruptedArrays) {
 
 }  // namespace
 }  // namespace hmcrad
+
+namespace hmcrad {
+namespace {
+
+// min_depth: the current layer starts uniformly at that depth, each node gauged by its previews, and
+// the structure is the one a sequence of splits at photon 0 would give (so it validates and round-trips).
+TEST(Forest, AdaptiveMinDepthStartsTheCurrentLayerDeeper) {
+  for (int min_depth : {1, 2, 3}) {
+    const Forest f = Forest::adaptive(2, 8, min_depth);
+    const std::vector<NodeId> current = f.current_nodes();
+    ASSERT_EQ(current.size(), 2u << (2 * min_depth));
+    for (NodeId id : current) {
+      EXPECT_EQ(f.node(id).depth, min_depth);
+      EXPECT_EQ(f.split_cost(id), 16u);
+    }
+    check_structure(f);
+    std::mt19937_64 rng(7);
+    check_tiling(f, rng);
+    EXPECT_NO_THROW(Forest::from_nodes(f.nodes(), 2, 8));
+  }
+  // A limit below the minimum wins: nothing deeper than max_depth is ever made.
+  const Forest capped = Forest::adaptive(1, 1, 3);
+  for (NodeId id : capped.current_nodes()) EXPECT_EQ(capped.node(id).depth, 1);
+}
+
+}  // namespace
+}  // namespace hmcrad

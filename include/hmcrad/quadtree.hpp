@@ -56,9 +56,10 @@ class Forest {
  public:
   Forest() = default;
 
-  // Adaptive: one current root per patch, each with four preview children, collecting from photon 0.
+  // Adaptive: one current root per patch, each with four preview children, collecting from photon 0;
+  // with min_depth > 0 the current layer starts at that depth instead (all nodes split before photon 0).
   // Throws std::invalid_argument unless 0 <= max_depth <= kMaxTreeDepth.
-  static Forest adaptive(int patch_count, int max_depth);
+  static Forest adaptive(int patch_count, int max_depth, int min_depth = 0);
   // Uniform a-priori grid: every patch subdivided to `depth`, its 4^depth leaves current, no previews
   // (max_depth() == depth).
   static Forest uniform(int patch_count, int depth);

@@ -14,7 +14,7 @@ struct RunArgs {
   std::string scene;
   std::optional<std::uint64_t> photons, seed, epoch_photons, max_nodes;
   std::optional<std::string> method;
-  std::optional<int> grid_depth, max_depth;
+  std::optional<int> grid_depth, max_depth, min_depth;
   RunOptions options;
 };
 
@@ -24,6 +24,7 @@ void apply_overrides(const RunArgs& a, RunSettings& s) {
   if (a.method) s.method = *a.method;
   if (a.grid_depth) s.grid_depth = *a.grid_depth;
   if (a.max_depth) s.max_depth = *a.max_depth;
+  if (a.min_depth) s.min_depth = *a.min_depth;
   if (a.max_nodes) s.max_nodes = *a.max_nodes;
   if (a.epoch_photons) s.epoch_photons = *a.epoch_photons;
 }
@@ -41,6 +42,8 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
                   "uniform | count | multichannel | variance, each but uniform optionally +multistage");
   cmd->add_option("--grid-depth", args->grid_depth, "uniform: 2^D x 2^D cells per patch")->check(CLI::Range(0, 12));
   cmd->add_option("--max-depth", args->max_depth, "Quad-tree depth limit")->check(CLI::Range(1, 20));
+  cmd->add_option("--min-depth", args->min_depth, "Adaptive methods: start the current layer at this depth")
+      ->check(CLI::Range(0, 8));
   cmd->add_option("--max-nodes", args->max_nodes, "Quad-tree node limit over all patches")->check(CLI::PositiveNumber);
   cmd->add_option("--epoch-photons", args->epoch_photons,
                   "Photons per epoch between subdivision decisions (0 = growing epochs, the default)");

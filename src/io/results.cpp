@@ -184,6 +184,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   run.set_attr("epoch_photons", std::int64_t(s.epoch_photons));
   run.set_attr("grid_depth", std::int64_t(s.grid_depth));
   run.set_attr("max_depth", std::int64_t(s.max_depth));
+  run.set_attr("min_depth", std::int64_t(s.min_depth));
   run.set_attr("max_nodes", std::int64_t(s.max_nodes));
   run.set_attr("roulette", std::int64_t(s.roulette));
   run.set_attr("roulette_weight", s.roulette_weight);
@@ -279,6 +280,7 @@ RunFile read_run_file(const std::string& path) {
     s.epoch_photons = std::uint64_t(run.attr_int("epoch_photons"));
     s.grid_depth = int(run.attr_int("grid_depth"));
     s.max_depth = int(run.attr_int("max_depth"));
+    s.min_depth = run.has_attr("min_depth") ? int(run.attr_int("min_depth")) : 0;
     s.max_nodes = std::uint64_t(run.attr_int("max_nodes"));
     s.roulette = run.attr_int("roulette") != 0;
     s.roulette_weight = run.attr_double("roulette_weight");
