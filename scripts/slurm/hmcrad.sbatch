@@ -120,6 +120,7 @@ forward() {  # forward SIG: ask the ranks (through mpirun) to checkpoint and sto
 trap 'forward USR1' USR1
 trap 'forward TERM' TERM
 pid=
+started=$(date +%s)
 "${launcher[@]}" "$HMCRAD_BIN" run "$scene" --out "$out" "${extra[@]}" "${resume[@]}" &
 pid=$!
 # A signal that came while mpirun was being started would be lost: pass it on now.
@@ -150,6 +151,16 @@ case $rc in
     fi
     exit 75 ;;
   *)
+    # mpirun exits 1 on SIGTERM, possibly before the ranks (which got SIGTERM too) have written their
+    # checkpoint: give them until Slurm's KillWait would end them anyway.
+    fresh() { [[ -s $checkpoint ]] && (( $(stat -c %Y "$checkpoint") >= started )); }
+    if [[ -n $stop_signal ]]; then
+      for _ in $(seq 50); do fresh && break; sleep 0.5; done
+    fi
+    if [[ -n $stop_signal ]] && fresh; then
+      say "stopped by SIG$stop_signal (launcher exit code $rc) with a fresh checkpoint $checkpoint; not requeued: submit the same command again to resume"
+      exit 75
+    fi
     say "hmcrad failed with exit code $rc${stop_signal:+ (after SIG$stop_signal)}"
     exit "$rc" ;;
 esac
