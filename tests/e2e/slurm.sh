@@ -21,7 +21,7 @@ if missing; then
   if ! DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurm-wlm munge \
        >"$WORK/apt.log" 2>&1 || missing; then
     tail -n 5 "$WORK/apt.log" || true
-    skip "slurmctld/slurmd/munged are not installed and 'apt-get install -y slurm-wlm munge' failed"
+    skip "slurmctld/slurmd/munged are not installed (or not on PATH) and 'apt-get install -y slurm-wlm munge' did not provide them"
   fi
 fi
 id munge >/dev/null 2>&1 || skip "the munge package is installed but there is no user 'munge'"
