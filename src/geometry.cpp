@@ -24,7 +24,6 @@
 namespace hmcrad {
 
 struct Geometry::Lookup {
-  std::vector<SurfaceKind> kind_of_geom;  // by Embree geomID
   std::vector<Vec3> patch_normal, light_normal;
 };
 
@@ -147,8 +146,8 @@ void Geometry::add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind k
   rtcCommitGeometry(g);
   const unsigned id = rtcAttachGeometry(scene_, g);
   rtcReleaseGeometry(g);
-  if (lookup_->kind_of_geom.size() <= id) lookup_->kind_of_geom.resize(id + 1, SurfaceKind::none);
-  lookup_->kind_of_geom[id] = kind;
+  if (kind_of_geom_.size() <= id) kind_of_geom_.resize(id + 1, SurfaceKind::none);
+  kind_of_geom_[id] = kind;
 }
 
 void Geometry::add_spheres() {
@@ -164,8 +163,8 @@ void Geometry::add_spheres() {
   rtcCommitGeometry(g);
   const unsigned id = rtcAttachGeometry(scene_, g);
   rtcReleaseGeometry(g);
-  if (lookup_->kind_of_geom.size() <= id) lookup_->kind_of_geom.resize(id + 1, SurfaceKind::none);
-  lookup_->kind_of_geom[id] = SurfaceKind::sphere;
+  if (kind_of_geom_.size() <= id) kind_of_geom_.resize(id + 1, SurfaceKind::none);
+  kind_of_geom_[id] = SurfaceKind::sphere;
 }
 
 Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
@@ -192,6 +191,10 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
   }
   add_quads(shapes, SurfaceKind::light);
   add_spheres();
+  if (sphere_mode_ == SphereMode::analytic && !scene.spheres.empty()) {
+    analytic_spheres_ = scene.spheres.data();
+    analytic_sphere_count_ = scene.spheres.size();
+  }
   rtcCommitScene(scene_);
   check(device_, "building the scene");
 
@@ -219,11 +222,13 @@ SurfaceHit Geometry::intersect_analytic_spheres(const Vec3& origin, const Vec3& 
   return best;
 }
 
+void Geometry::log_ray(const Vec3& origin, const Vec3& dir) const {
+  ray_log_->push_back({{static_cast<float>(origin.x), static_cast<float>(origin.y), static_cast<float>(origin.z)},
+                       {static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z)}});
+}
+
 SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const {
-  if (ray_log_) {
-    ray_log_->push_back({{static_cast<float>(origin.x), static_cast<float>(origin.y), static_cast<float>(origin.z)},
-                         {static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z)}});
-  }
+  if (ray_log_) log_ray(origin, dir);
   SurfaceHit result;
   if (sphere_mode_ == SphereMode::analytic && !source_.spheres.empty()) {
     result = intersect_analytic_spheres(origin, dir, tmin, tmax);
@@ -250,7 +255,7 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
   rtcIntersect1(scene_, &context, &rh);
 
   if (rh.hit.geomID != kInvalid) {
-    result.kind = lookup_->kind_of_geom[rh.hit.geomID];
+    result.kind = kind_of_geom_[rh.hit.geomID];
     result.index = static_cast<int>(rh.hit.primID);
     result.distance = rh.ray.tfar;
   }

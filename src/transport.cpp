@@ -1,8 +1,16 @@
 #include "hmcrad/transport.hpp"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <new>
+#include <type_traits>
+#include <typeinfo>
+
+#include "hmcrad/tally.hpp"
+#include "hmcrad/uniform_grid.hpp"
 
 namespace hmcrad {
 
@@ -48,15 +56,108 @@ bool refract(const Vec3& d, const Vec3& n, double eta_ratio, Vec3& out) {
 
 Vec3 reflect(const Vec3& d, const Vec3& n) { return d - n * (2.0 * dot(d, n)); }
 
+// ---- random numbers ------------------------------------------------------------------------------------
+
+namespace {
+
+// Photon i's random numbers: exactly PhotonRng's stream (Philox4x32-10 keyed by the seed, counter
+// (i, block, 0), number j = word j % 4 of block j / 4, mapped to (u + 0.5) 2^-32), but computed four
+// blocks at a time with AVX2 and ahead of need: when 8 computed numbers are left, the next 16 are made.
+// The scalar generator ran 10 dependent multiply rounds per 4 numbers when a number was needed
+// (2.65 ns a number, and the rejection sampler's branch waited for it); here the rounds of 8 blocks'
+// words share vector instructions and finish while the photon's ray is in Embree.
+class StreamRng {
+ public:
+  StreamRng(std::uint64_t seed, std::uint64_t photon)
+      : key0_(static_cast<std::uint32_t>(seed)), key1_(static_cast<std::uint32_t>(seed >> 32)),
+        ctr0_(static_cast<std::uint32_t>(photon)), ctr1_(static_cast<std::uint32_t>(photon >> 32)) {
+    fill();
+  }
+
+  double uniform() {
+    if (used_ + 8 == made_) fill();
+    return buffer_[used_++ & (kRing - 1)];
+  }
+
+ private:
+  static constexpr std::uint32_t kRing = 32, kBatch = 16;  // numbers; kBatch = 4 blocks
+
+  void fill() {
+    double* out = buffer_ + (made_ & (kRing - 1));
+    const std::uint32_t block = made_ / 4;
+    if (g_have_avx2) {
+      philox_avx2(block, out);
+    } else {
+      for (std::uint32_t b = 0; b < 4; ++b) {
+        const r123::Philox4x32::ctr_type ctr = {{ctr0_, ctr1_, block + b, 0u}};
+        const r123::Philox4x32::key_type key = {{key0_, key1_}};
+        const r123::Philox4x32::ctr_type r = r123::Philox4x32()(ctr, key);
+        for (int w = 0; w < 4; ++w) out[4 * b + w] = (static_cast<double>(r.v[w]) + 0.5) * 0x1p-32;
+      }
+    }
+    made_ += kBatch;
+  }
+
+  __attribute__((target("avx2"))) void philox_avx2(std::uint32_t block, double* out) const;
+
+  static const bool g_have_avx2;
+
+  std::uint32_t key0_, key1_, ctr0_, ctr1_;
+  std::uint32_t used_ = 0, made_ = 0;
+  alignas(64) double buffer_[kRing];
+};
+
+const bool StreamRng::g_have_avx2 = [] {
+  __builtin_cpu_init();  // may run before the library's other constructors
+  return __builtin_cpu_supports("avx2") != 0;
+}();
+
+// Blocks block..block+3. A 256-bit register holds two blocks' words (w0 w1 w2 w3 | w0 w1 w2 w3); one
+// round is Random123's: (hi0, lo0) = M0 w0, (hi1, lo1) = M1 w2, out = (hi1^w1^k0, lo1, hi0^w3^k1, lo0).
+// _mm256_mul_epu32 forms both 64-bit products of a block (lanes 0 and 2), a shuffle puts (hi1, lo1,
+// hi0, lo0) in place and a 64-bit shift right by 32 brings (w1, 0, w3, 0) to xor with the key.
+__attribute__((target("avx2"))) void StreamRng::philox_avx2(std::uint32_t block, double* out) const {
+  const __m256i mult = _mm256_setr_epi32(static_cast<int>(0xD2511F53u), 0, static_cast<int>(0xCD9E8D57u), 0,
+                                         static_cast<int>(0xD2511F53u), 0, static_cast<int>(0xCD9E8D57u), 0);
+  const __m256i bump = _mm256_setr_epi32(static_cast<int>(0x9E3779B9u), 0, static_cast<int>(0xBB67AE85u), 0,
+                                         static_cast<int>(0x9E3779B9u), 0, static_cast<int>(0xBB67AE85u), 0);
+  __m256i key = _mm256_setr_epi32(static_cast<int>(key0_), 0, static_cast<int>(key1_), 0, static_cast<int>(key0_), 0,
+                                  static_cast<int>(key1_), 0);
+  const int c0 = static_cast<int>(ctr0_), c1 = static_cast<int>(ctr1_), b = static_cast<int>(block);
+  __m256i x = _mm256_setr_epi32(c0, c1, b, 0, c0, c1, b + 1, 0);
+  __m256i y = _mm256_setr_epi32(c0, c1, b + 2, 0, c0, c1, b + 3, 0);
+  for (int round = 0; round < 10; ++round) {
+    if (round > 0) key = _mm256_add_epi32(key, bump);
+    const __m256i px = _mm256_shuffle_epi32(_mm256_mul_epu32(x, mult), 0x1B);
+    const __m256i py = _mm256_shuffle_epi32(_mm256_mul_epu32(y, mult), 0x1B);
+    x = _mm256_xor_si256(px, _mm256_xor_si256(_mm256_srli_epi64(x, 32), key));
+    y = _mm256_xor_si256(py, _mm256_xor_si256(_mm256_srli_epi64(y, 32), key));
+  }
+  // (u + 0.5) 2^-32 exactly: the bits 0x43300000'00000000 | u are the double 2^52 + u.
+  const __m256d magic = _mm256_set1_pd(0x1p52), half = _mm256_set1_pd(0.5), scale = _mm256_set1_pd(0x1p-32);
+  const __m256i exponent = _mm256_set1_epi64x(0x4330000000000000LL);
+  const __m128i words[4] = {_mm256_castsi256_si128(x), _mm256_extracti128_si256(x, 1), _mm256_castsi256_si128(y),
+                            _mm256_extracti128_si256(y, 1)};
+  for (int k = 0; k < 4; ++k) {
+    const __m256d big = _mm256_castsi256_pd(_mm256_or_si256(_mm256_cvtepu32_epi64(words[k]), exponent));
+    _mm256_storeu_pd(out + 4 * k, _mm256_mul_pd(_mm256_add_pd(_mm256_sub_pd(big, magic), half), scale));
+  }
+}
+
+}  // namespace
+
 // ---- sampling ---------------------------------------------------------------------------------------
 
 namespace {
+
+double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
 
 // Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
 // lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
 // square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
 // sincos call alone was ~15% of the tracer's time.
-Vec3 sample_cosine(const Frame& frame, PhotonRng& rng) {
+template <class Rng>
+Vec3 sample_cosine(const Frame& frame, Rng& rng) {
   double x, y, r2;
   do {
     x = 2.0 * rng.uniform() - 1.0;
@@ -88,18 +189,52 @@ Tracer::Tracer(const Scene& scene, const Geometry& geometry)
     s_max = std::max(s_max, flux.max());
   }
   light_cdf_.back() = 1.0;
-  // The frames are fixed per surface: building one per bounce put a division on every photon's path.
-  for (const Patch& p : scene.patches) patch_frame_.push_back(Frame::from_normal(p.shape.normal()));
+  // Everything a bounce needs about its patch, in one place: the frame is fixed per surface (building
+  // one per bounce put a division on every photon's path).
+  for (const Patch& p : scene.patches)
+    patch_data_.push_back({Frame::from_normal(p.shape.normal()), p.shape, p.reflectance, p.reflectance.mean()});
   for (const Light& l : scene.lights) light_frame_.push_back(Frame::from_normal(l.shape.normal()));
   for (Rgb& w : emission_weight_) w = w / s_max;
   watts_per_weight_ = s_max;
 }
 
+// The sinks run.cpp and the benchmarks use get the tracer with their record() inlined; any other
+// HitSink goes through the virtual call. (typeid: a class derived from these keeps its own record().)
 void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const {
+  const std::type_info& type = typeid(sink);
+  if (type == typeid(TallySink)) {
+    trace_with(index, static_cast<TallySink&>(sink), stats);
+  } else if (type == typeid(UniformGrid)) {
+    trace_with(index, static_cast<UniformGrid&>(sink), stats);
+  } else {
+    trace_with(index, sink, stats);
+  }
+}
+
+template <class Sink>
+void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) const {
   const RunSettings& settings = scene_.settings;
   const double offset = geometry_.ray_offset();
-  PhotonRng rng(seed_, index);
+  StreamRng rng(seed_, index);
   ++stats.photons;
+
+  // The photon's hits are handed to the sink after its path (in order, in batches of kBuffered): the
+  // tallies' cache misses then overlap each other instead of each stalling a bounce.
+  constexpr int kBuffered = 16;
+  alignas(Hit) unsigned char storage[kBuffered * sizeof(Hit)];  // uninitialised: no stores per photon
+  Hit* const hits = reinterpret_cast<Hit*>(storage);
+  static_assert(std::is_trivially_destructible_v<Hit>);
+  int buffered = 0;
+  auto flush = [&] {
+    for (int k = 0; k < buffered; ++k) {
+      if constexpr (std::is_same_v<Sink, HitSink>) {
+        sink.record(hits[k]);
+      } else {
+        sink.Sink::record(hits[k]);
+      }
+    }
+    buffered = 0;
+  };
 
   // Emission: a light by power, a uniform point on it, a cosine-distributed direction about its front.
   const double u_light = rng.uniform();
@@ -113,68 +248,73 @@ void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const 
   Rgb w = emission_weight_[light];
   stats.emitted += w;
 
-  for (int bounces = 0;; ) {
-    const SurfaceHit hit = geometry_.intersect(origin, dir);
+  for (int bounces = 0;;) {
+    const NearestHit hit = geometry_.nearest(origin, dir);
     ++stats.rays;
 
-    switch (hit.kind) {
-      case SurfaceKind::none:
-        stats.escaped += w;
-        ++stats.escaped_photons;
-        return;
-      case SurfaceKind::light:  // emitters absorb on both sides
-        stats.absorbed_lights += w;
-        return;
-      case SurfaceKind::patch: {
-        // A patch's back side is never seen from inside a closed room; an open scene's photon arriving
-        // there is absorbed and not tallied (patches tally their front side only).
-        if (dot(dir, hit.normal) >= 0) {
-          stats.absorbed_surfaces += w;
-          return;
-        }
-        const Patch& patch = scene_.patches[hit.index];
-        sink.record(Hit{hit.index, hit.s, hit.t, w});
-        ++stats.diffuse_hits;
-        if (settings.absorption == Absorption::pattanaik) {
-          // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
-          // absorbed tally gets the matching estimator w (1 - rho) / (1 - p): its expectation is the
-          // absorbed w (1 - rho) per channel, so the bookkeeping balances in expectation. (Adding
-          // just w, as for grey surfaces where the two agree, would over-count coloured channels:
-          // E = w (1 - p) + w rho != w.)
-          const double p = patch.reflectance.mean();
-          if (!(rng.uniform() < p)) {
-            stats.absorbed_surfaces += w * (Rgb(1, 1, 1) - patch.reflectance) / (1 - p);
-            return;
-          }
-          w = w * patch.reflectance / p;
-        } else {
-          // Suppressed absorption: the photon always survives carrying the reflected fraction.
-          stats.absorbed_surfaces += w - w * patch.reflectance;
-          w = w * patch.reflectance;
-        }
-        dir = sample_cosine(patch_frame_[hit.index], rng);
-        origin = hit.point + hit.normal * offset;
+    if (hit.kind == SurfaceKind::patch) {
+      const PatchData& patch = patch_data_[hit.index];
+      const Vec3& normal = patch.frame.n;
+      // A patch's back side is never seen from inside a closed room; an open scene's photon arriving
+      // there is absorbed and not tallied (patches tally their front side only).
+      if (dot(dir, normal) >= 0) {
+        stats.absorbed_surfaces += w;
         break;
       }
-      case SurfaceKind::sphere: {
-        // Smooth dielectric: Fresnel picks reflection or refraction; the weight is unchanged because
-        // the choice probability equals the reflected (or transmitted) fraction.
-        const double ior = scene_.spheres[hit.index].ior;
-        const double cos_out = -dot(dir, hit.normal);
-        const bool entering = cos_out > 0;
-        const Vec3 n = entering ? hit.normal : -hit.normal;  // faces the incident side
-        const double eta_i = entering ? 1.0 : ior, eta_t = entering ? ior : 1.0;
-        const double fresnel = fresnel_dielectric(std::abs(cos_out), eta_i, eta_t);
-        Vec3 refracted;
-        if (rng.uniform() < fresnel || !refract(dir, n, eta_i / eta_t, refracted)) {
-          dir = reflect(dir, n);
-          origin = hit.point + n * offset;
-        } else {
-          dir = refracted;
-          origin = hit.point - n * offset;
+      // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
+      // whatever the float error of Embree's distance.
+      const double s = clamp01(hit.u), t = clamp01(hit.v);
+      new (&hits[buffered++]) Hit{hit.index, s, t, w};
+      if (buffered == kBuffered) flush();
+      ++stats.diffuse_hits;
+      if (settings.absorption == Absorption::pattanaik) {
+        // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
+        // absorbed tally gets the matching estimator w (1 - rho) / (1 - p): its expectation is the
+        // absorbed w (1 - rho) per channel, so the bookkeeping balances in expectation. (Adding
+        // just w, as for grey surfaces where the two agree, would over-count coloured channels:
+        // E = w (1 - p) + w rho != w.)
+        const double p = patch.mean_reflectance;
+        if (!(rng.uniform() < p)) {
+          stats.absorbed_surfaces += w * (Rgb(1, 1, 1) - patch.reflectance) / (1 - p);
+          break;
         }
-        break;
+        w = w * patch.reflectance / p;
+      } else {
+        // Suppressed absorption: the photon always survives carrying the reflected fraction.
+        const Rgb reflected = w * patch.reflectance;
+        stats.absorbed_surfaces += w - reflected;
+        w = reflected;
       }
+      dir = sample_cosine(patch.frame, rng);
+      origin = patch.shape.point(s, t) + normal * offset;
+    } else if (hit.kind == SurfaceKind::sphere) {
+      // Smooth dielectric: Fresnel picks reflection or refraction; the weight is unchanged because
+      // the choice probability equals the reflected (or transmitted) fraction.
+      const Sphere& sphere = scene_.spheres[hit.index];
+      // Projected onto the sphere so the next ray starts a known distance off it.
+      const Vec3 radial = normalize(origin + dir * hit.distance - sphere.centre);
+      const Vec3 point = sphere.centre + radial * sphere.radius;
+      const double ior = sphere.ior;
+      const double cos_out = -dot(dir, radial);
+      const bool entering = cos_out > 0;
+      const Vec3 n = entering ? radial : -radial;  // faces the incident side
+      const double eta_i = entering ? 1.0 : ior, eta_t = entering ? ior : 1.0;
+      const double fresnel = fresnel_dielectric(std::abs(cos_out), eta_i, eta_t);
+      Vec3 refracted;
+      if (rng.uniform() < fresnel || !refract(dir, n, eta_i / eta_t, refracted)) {
+        dir = reflect(dir, n);
+        origin = point + n * offset;
+      } else {
+        dir = refracted;
+        origin = point - n * offset;
+      }
+    } else if (hit.kind == SurfaceKind::light) {  // emitters absorb on both sides
+      stats.absorbed_lights += w;
+      break;
+    } else {
+      stats.escaped += w;
+      ++stats.escaped_photons;
+      break;
     }
 
     if (settings.roulette) {
@@ -183,7 +323,7 @@ void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const 
         const double q = m / settings.roulette_weight;  // survival probability
         if (!(rng.uniform() < q)) {
           ++stats.roulette_kills;  // its weight goes nowhere: survivors' w / q carry it in expectation
-          return;
+          break;
         }
         w = w / q;
       }
@@ -191,9 +331,10 @@ void Tracer::trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const 
     if (++bounces >= settings.max_path_length) {
       stats.capped += w;
       ++stats.capped_photons;
-      return;
+      break;
     }
   }
+  flush();
 }
 
 }  // namespace hmcrad

@@ -13,16 +13,6 @@ UniformGrid::UniformGrid(const Scene& scene, int depth) : depth_(depth) {
   cells_.resize(cell_area_.size() * side_ * side_);
 }
 
-void UniformGrid::record(const Hit& hit) {
-  // s = 1 exactly belongs to the last cell.
-  const int i = std::min(static_cast<int>(hit.s * side_), side_ - 1);
-  const int j = std::min(static_cast<int>(hit.t * side_), side_ - 1);
-  Cell& c = cells_[offset(hit.patch, i, j)];
-  ++c.hits;
-  c.weight += hit.weight;
-  c.weight_sq += hit.weight * hit.weight;
-}
-
 void UniformGrid::merge(const UniformGrid& other) {
   if (other.cells_.size() != cells_.size()) throw std::invalid_argument("UniformGrid::merge: different grids");
   for (std::size_t k = 0; k < cells_.size(); ++k) {

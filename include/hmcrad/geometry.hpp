@@ -29,6 +29,14 @@ struct SurfaceHit {
 // puts the spheres into the Embree scene as user primitives (one scene then holds every surface).
 enum class SphereMode { analytic, user_geometry };
 
+// What the photon tracer needs from a nearest-hit query, nothing derived: see Geometry::nearest.
+struct NearestHit {
+  SurfaceKind kind = SurfaceKind::none;
+  int index = -1;       // into Scene::patches, ::lights or ::spheres
+  double distance = std::numeric_limits<double>::infinity();
+  float u = 0, v = 0;   // patches and lights: Embree's (u, v), i.e. the patch's (s, t), not clamped
+};
+
 // One ray as the tracer handed it to Embree (for the bare-Embree benchmark).
 struct LoggedRay {
   float org[3], dir[3];
@@ -69,6 +77,11 @@ class Geometry {
   SurfaceHit intersect(const Vec3& origin, const Vec3& dir, double tmin = 0.0,
                        double tmax = std::numeric_limits<double>::infinity()) const;
 
+  // The tracer's hot path (one call per ray, inline): the nearest hit along origin + d*dir for d > 0,
+  // the same surface and distance as intersect() finds, without the point and normal (the caller has
+  // per-surface data and derives what it needs).
+  NearestHit nearest(const Vec3& origin, const Vec3& dir) const;
+
   RTCScene embree_scene() const { return scene_; }  // for the bare-Embree benchmark
   RTCDevice embree_device() const { return device_; }
 
@@ -83,6 +96,7 @@ class Geometry {
 
  private:
   SurfaceHit intersect_analytic_spheres(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const;
+  void log_ray(const Vec3& origin, const Vec3& dir) const;
   void add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind kind);
   void add_spheres();
 
@@ -92,9 +106,54 @@ class Geometry {
   mutable std::vector<LoggedRay>* ray_log_ = nullptr;
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
-  struct Lookup;  // Embree geomID -> (kind, index)
+  const Sphere* analytic_spheres_ = nullptr;  // the scene's spheres when solved outside Embree, else none
+  std::size_t analytic_sphere_count_ = 0;
+  std::vector<SurfaceKind> kind_of_geom_;      // by Embree geomID
+  struct Lookup;  // per-surface normals
   std::unique_ptr<Lookup> lookup_;
 };
+
+inline NearestHit Geometry::nearest(const Vec3& origin, const Vec3& dir) const {
+  if (ray_log_) log_ray(origin, dir);
+  NearestHit hit;
+  // The spheres first: a hit clips the Embree ray (as in intersect()).
+  double tmax = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < analytic_sphere_count_; ++i) {
+    double t;
+    if (solve_sphere(analytic_spheres_[i].centre, analytic_spheres_[i].radius, origin, dir, 0.0, tmax, t)) {
+      tmax = t;
+      hit.kind = SurfaceKind::sphere;
+      hit.index = static_cast<int>(i);
+      hit.distance = t;
+    }
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = static_cast<float>(origin.x);
+  rh.ray.org_y = static_cast<float>(origin.y);
+  rh.ray.org_z = static_cast<float>(origin.z);
+  rh.ray.dir_x = static_cast<float>(dir.x);
+  rh.ray.dir_y = static_cast<float>(dir.y);
+  rh.ray.dir_z = static_cast<float>(dir.z);
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = static_cast<float>(tmax);
+  rh.ray.time = 0;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(scene_, &context, &rh);
+  if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+    hit.kind = kind_of_geom_[rh.hit.geomID];
+    hit.index = static_cast<int>(rh.hit.primID);
+    hit.distance = rh.ray.tfar;
+    hit.u = rh.hit.u;
+    hit.v = rh.hit.v;
+  }
+  return hit;
+}
 
 // Enable flush-to-zero and denormals-are-zero, as Embree asks, in the calling thread.
 void enable_ftz_daz();

@@ -3,6 +3,7 @@
 // as fixed-point integers (2^-32 resolution on relative weights <= 1, see Tracer::watts_per_weight), so
 // the sum over ranks is exact and independent of how photons were split among them; the root converts
 // once, in node-id order, when it adds an epoch to the forest.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -41,15 +42,42 @@ class EpochTally {
   std::vector<std::uint64_t> data_;
 };
 
-// Routes each hit to the deepest node containing it.
+// Routes each hit to the deepest node containing it: the node Forest::locate finds. The descent reads
+// a compact copy of the forest's first_child links (4 bytes a node instead of a 104-byte Node; for a
+// scene1 forest of 10^6 photons, 76 kB instead of 2 MB, so it stays in cache), taken at construction
+// and taken again whenever the forest's node array has changed size or place (a split adds nodes). A
+// forest overwritten in place by another of the same size (copy-assigned) needs a new sink.
 class TallySink : public HitSink {
  public:
-  TallySink(const Forest& forest, EpochTally& tally) : forest_(forest), tally_(tally) {}
-  void record(const Hit& hit) override { tally_.record(forest_.locate(hit.patch, hit.s, hit.t), hit.weight); }
+  TallySink(const Forest& forest, EpochTally& tally) : forest_(forest), tally_(tally) { snapshot(); }
+  void record(const Hit& hit) override { tally_.record(locate(hit.patch, hit.s, hit.t), hit.weight); }
+
+  // Forest::locate(patch, s, t), by the same bits (see src/quadtree.cpp).
+  NodeId locate(int patch, double s, double t) {
+    if (forest_.size() != first_child_.size() || forest_.nodes().data() != nodes_seen_) snapshot();
+    constexpr std::uint32_t kTop = (1u << kMaxTreeDepth) - 1;
+    const std::uint32_t S = std::min(static_cast<std::uint32_t>(unit(s) * 0x1p30), kTop);
+    const std::uint32_t T = std::min(static_cast<std::uint32_t>(unit(t) * 0x1p30), kTop);
+    NodeId id = roots_.at(static_cast<std::size_t>(patch));
+    for (int bit = kMaxTreeDepth - 1; first_child_[id] != kNoNode; --bit)
+      id = first_child_[id] + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
+    return id;
+  }
 
  private:
+  static double unit(double x) { return !(x >= 0.0) ? 0.0 : (x > 1.0 ? 1.0 : x); }  // NaN -> 0
+  void snapshot() {
+    first_child_.resize(forest_.size());
+    for (std::size_t i = 0; i < first_child_.size(); ++i) first_child_[i] = forest_.node(NodeId(i)).first_child;
+    roots_.resize(std::size_t(forest_.patch_count()));
+    for (int p = 0; p < forest_.patch_count(); ++p) roots_[std::size_t(p)] = forest_.root(p);
+    nodes_seen_ = forest_.nodes().data();
+  }
+
   const Forest& forest_;
   EpochTally& tally_;
+  std::vector<NodeId> first_child_, roots_;
+  const Node* nodes_seen_ = nullptr;
 };
 
 // Energy bookkeeping summed exactly over ranks: counts as integers, weights in fixed point per photon.

@@ -5,6 +5,7 @@
 // with Russian roulette below a weight threshold; glass spheres are smooth dielectrics (Fresnel choice
 // of reflection or refraction, total internal reflection). Pattanaik's reflect-or-absorb is an option.
 #include <cstdint>
+#include <vector>
 
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/hit.hpp"
@@ -52,7 +53,17 @@ class Tracer {
   double watts_per_weight_ = 1;
   std::vector<double> light_cdf_;     // light choice by power summed over channels
   std::vector<Rgb> emission_weight_;  // relative weight a photon of each light starts with
-  std::vector<Frame> patch_frame_, light_frame_;  // about each front normal, for cosine sampling
+  template <class Sink>
+  void trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) const;  // trace()'s body
+
+  struct PatchData {
+    Frame frame;  // about the front normal, for cosine sampling; frame.n is the unit normal
+    Parallelogram shape;
+    Rgb reflectance;
+    double mean_reflectance;
+  };
+  std::vector<PatchData> patch_data_;
+  std::vector<Frame> light_frame_;  // about each front normal, for cosine sampling
 };
 
 }  // namespace hmcrad

@@ -2,6 +2,7 @@
 // The a-priori mesh the paper starts from: every patch cut into 2^d x 2^d equal cells, each tallying its
 // hits, summed weight and summed squared weight per channel. A reference HitSink for tests and for
 // comparing node counts against the adaptive quad-trees.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -21,7 +22,15 @@ class UniformGrid : public HitSink {
 
   UniformGrid(const Scene& scene, int depth);
 
-  void record(const Hit& hit) override;
+  void record(const Hit& hit) override {
+    // s = 1 exactly belongs to the last cell.
+    const int i = std::min(static_cast<int>(hit.s * side_), side_ - 1);
+    const int j = std::min(static_cast<int>(hit.t * side_), side_ - 1);
+    Cell& c = cells_[offset(hit.patch, i, j)];
+    ++c.hits;
+    c.weight += hit.weight;
+    c.weight_sq += hit.weight * hit.weight;
+  }
   void merge(const UniformGrid& other);  // same scene and depth
   void clear();
 
