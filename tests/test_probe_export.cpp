@@ -71,14 +71,20 @@ std::vector<ProbeRow> parse_probe(const std::string& text) {
 
 class ProbeExportTest : public ::testing::Test {
  protected:
+  // The runs every test reads. A failure here must fail each test (gtest would report a failed
+  // SetUpTestSuite as skipped tests), so it is recorded and asserted in SetUp.
   static void SetUpTestSuite() {
     dir_ = fs::temp_directory_path() / ("hmcrad_test_probe_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
-    for (const char* scene : {"open-floor", "scene1"})
-      ASSERT_EQ(shell(kBinary + " run " + kSource + "/config/" + scene + ".toml --photons 100000 -q --out " +
-                      path(std::string(scene) + ".h5")),
-                0);
+    setup_failure_.clear();
+    for (const char* scene : {"open-floor", "scene1"}) {
+      const std::string cmd = kBinary + " run " + kSource + "/config/" + scene + ".toml --photons 100000 -q --out " +
+                              path(std::string(scene) + ".h5");
+      if (shell(cmd) != 0) setup_failure_ += cmd + " failed; ";
+    }
   }
+  void SetUp() override { ASSERT_EQ(setup_failure_, ""); }
+  static inline std::string setup_failure_;
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   static std::string path(const std::string& name) { return (dir_ / name).string(); }
 

@@ -333,7 +333,7 @@ void expect_same_scene(const Scene& built, const Scene& loaded) {
 
 void expect_fixture_matches(const Scene& built, const std::string& file) {
   const std::string path = fixtures::source_path(file);
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not written yet";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path << " is missing";
   expect_same_scene(built, load_scene(path));
 }
 
