@@ -134,7 +134,8 @@ double bare_pass(const Geometry& geometry, const Scene& scene, const std::vector
 // The forest a run of scene1 grows in `photons` photons: the run's epoch loop on one rank (epoch_end,
 // TallySink, EpochTally::add_to, decide_splits, Forest::split), untimed.
 Forest grow_adaptive_forest(const Scene& scene, const Tracer& tracer, std::uint64_t photons) {
-  Forest forest = Forest::adaptive(static_cast<int>(scene.patches.size()), scene.settings.max_depth);
+  Forest forest =
+      Forest::adaptive(static_cast<int>(scene.patches.size()), scene.settings.max_depth, scene.settings.min_depth);
   const Criterion criterion = parse_criterion(scene.settings.method, scene.settings);
   RefineReport report;
   EpochTally tally;
@@ -287,11 +288,15 @@ int main(int argc, char** argv) {
   const Scene scene = load_or_build_scene1(scene_path);
   std::printf("photons: %llu, one core, %d repetitions (best / median), thread CPU time\n", (unsigned long long)photons, g_repeats);
 
-  const Geometry analytic_geometry(scene);
-  const Forest adaptive = grow_adaptive_forest(scene, Tracer(scene, analytic_geometry), 1000000);
-  std::printf("adaptive forest after 10^6 photons (method %s): %zu nodes, %zu current; current per depth:%s\n",
-              scene.settings.method.c_str(), adaptive.size(), adaptive.current_nodes().size(),
-              depth_histogram(adaptive).c_str());
+  // Grown once (untimed) for the adaptive-forest loops.
+  Forest adaptive;
+  if (tracer_only.empty() || tracer_only == "adaptive") {
+    const Geometry analytic_geometry(scene);
+    adaptive = grow_adaptive_forest(scene, Tracer(scene, analytic_geometry), 1000000);
+    std::printf("adaptive forest after 10^6 photons (method %s): %zu nodes, %zu current; current per depth:%s\n",
+                scene.settings.method.c_str(), adaptive.size(), adaptive.current_nodes().size(),
+                depth_histogram(adaptive).c_str());
+  }
 
   if (!tracer_only.empty()) {
     const SphereMode m = mode == "user" ? SphereMode::user_geometry : SphereMode::analytic;

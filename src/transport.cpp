@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <new>
 #include <type_traits>
+#include <utility>
 #include <typeinfo>
 
 #include "hmcrad/tally.hpp"
@@ -169,6 +170,76 @@ Vec3 sample_cosine(const Frame& frame, Rng& rng) {
 
 }  // namespace
 
+// ---- handing hits to the sink ---------------------------------------------------------------------------
+
+namespace {
+
+// What a two-step sink's prepare() returns (see HitBuffer); int for the others (unused).
+template <class Sink>
+struct PendingKey {
+  using type = int;
+};
+template <class Sink>
+  requires requires(Sink& k, const Hit& h) { k.commit(k.prepare(h), h.weight); }
+struct PendingKey<Sink> {
+  using type = decltype(std::declval<Sink&>().prepare(std::declval<const Hit&>()));
+};
+
+// A photon's hits, handed to the sink after its path, in order, at most kSize at a time. Sinks with a
+// two-step record (UniformGrid, TallySink: prepare() at the bounce finds the cell or node and starts
+// loading it, commit() adds the hit) get their cache misses overlapped with the rest of the path
+// instead of each stalling a bounce; other sinks get record() on the buffered hits. The sink sees the
+// same hits in the same order as from a record() per bounce.
+template <class Sink>
+class HitBuffer {
+ public:
+  explicit HitBuffer(Sink& sink) : sink_(sink) {}
+  HitBuffer(const HitBuffer&) = delete;
+  HitBuffer& operator=(const HitBuffer&) = delete;
+
+  void add(const Hit& hit) {
+    if constexpr (kTwoStep) {
+      new (&slot(n_)) Slot{sink_.prepare(hit), hit.weight};
+    } else {
+      new (&slot(n_)) Slot{hit};
+    }
+    if (++n_ == kSize) flush();
+  }
+
+  void flush() {
+    for (int k = 0; k < n_; ++k) {
+      if constexpr (kTwoStep) {
+        sink_.commit(slot(k).key, slot(k).weight);
+      } else if constexpr (std::is_same_v<Sink, HitSink>) {
+        sink_.record(slot(k).hit);
+      } else {
+        sink_.Sink::record(slot(k).hit);  // a known type: inlined, no virtual call
+      }
+    }
+    n_ = 0;
+  }
+
+ private:
+  static constexpr int kSize = 16;
+  static constexpr bool kTwoStep = requires(Sink& k, const Hit& h) { k.commit(k.prepare(h), h.weight); };
+  struct KeyedSlot {
+    typename PendingKey<Sink>::type key;
+    Rgb weight;
+  };
+  struct HitSlot {
+    Hit hit;
+  };
+  using Slot = std::conditional_t<kTwoStep, KeyedSlot, HitSlot>;
+  static_assert(std::is_trivially_destructible_v<Slot>);
+  Slot& slot(int k) { return reinterpret_cast<Slot*>(storage_)[k]; }
+
+  Sink& sink_;
+  int n_ = 0;
+  alignas(Slot) unsigned char storage_[kSize * sizeof(Slot)];  // uninitialised: no stores per photon
+};
+
+}  // namespace
+
 // ---- tracer -------------------------------------------------------------------------------------------
 
 Tracer::Tracer(const Scene& scene, const Geometry& geometry)
@@ -218,23 +289,8 @@ void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) cons
   StreamRng rng(seed_, index);
   ++stats.photons;
 
-  // The photon's hits are handed to the sink after its path (in order, in batches of kBuffered): the
-  // tallies' cache misses then overlap each other instead of each stalling a bounce.
-  constexpr int kBuffered = 16;
-  alignas(Hit) unsigned char storage[kBuffered * sizeof(Hit)];  // uninitialised: no stores per photon
-  Hit* const hits = reinterpret_cast<Hit*>(storage);
-  static_assert(std::is_trivially_destructible_v<Hit>);
-  int buffered = 0;
-  auto flush = [&] {
-    for (int k = 0; k < buffered; ++k) {
-      if constexpr (std::is_same_v<Sink, HitSink>) {
-        sink.record(hits[k]);
-      } else {
-        sink.Sink::record(hits[k]);
-      }
-    }
-    buffered = 0;
-  };
+  // The photon's hits go to the sink after its path (in order; see HitBuffer).
+  HitBuffer<Sink> hits(sink);
 
   // Emission: a light by power, a uniform point on it, a cosine-distributed direction about its front.
   const double u_light = rng.uniform();
@@ -264,8 +320,7 @@ void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) cons
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
       const double s = clamp01(hit.u), t = clamp01(hit.v);
-      new (&hits[buffered++]) Hit{hit.index, s, t, w};
-      if (buffered == kBuffered) flush();
+      hits.add(Hit{hit.index, s, t, w});
       ++stats.diffuse_hits;
       if (settings.absorption == Absorption::pattanaik) {
         // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
@@ -334,7 +389,7 @@ void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) cons
       break;
     }
   }
-  flush();
+  hits.flush();
 }
 
 }  // namespace hmcrad

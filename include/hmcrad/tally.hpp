@@ -32,6 +32,7 @@ class EpochTally {
       f[1 + kChannels + c] += to_fixed(weight[c] * weight[c]);
     }
   }
+  void prefetch(NodeId id) const { __builtin_prefetch(&data_[static_cast<std::size_t>(id) * kFields], 1); }
   // Add the (reduced) tally to the forest's nodes and their ancestors, in id order.
   void add_to(Forest& forest) const;
 
@@ -51,6 +52,13 @@ class TallySink : public HitSink {
  public:
   TallySink(const Forest& forest, EpochTally& tally) : forest_(forest), tally_(tally) { snapshot(); }
   void record(const Hit& hit) override { tally_.record(locate(hit.patch, hit.s, hit.t), hit.weight); }
+  // record() in two steps, for the tracer (see UniformGrid::prepare): the node, its tally row loading.
+  NodeId prepare(const Hit& hit) {
+    const NodeId id = locate(hit.patch, hit.s, hit.t);
+    tally_.prefetch(id);
+    return id;
+  }
+  void commit(NodeId id, const Rgb& weight) { tally_.record(id, weight); }
 
   // Forest::locate(patch, s, t), by the same bits (see src/quadtree.cpp).
   NodeId locate(int patch, double s, double t) {

@@ -22,14 +22,19 @@ class UniformGrid : public HitSink {
 
   UniformGrid(const Scene& scene, int depth);
 
-  void record(const Hit& hit) override {
-    // s = 1 exactly belongs to the last cell.
-    const int i = std::min(static_cast<int>(hit.s * side_), side_ - 1);
-    const int j = std::min(static_cast<int>(hit.t * side_), side_ - 1);
-    Cell& c = cells_[offset(hit.patch, i, j)];
-    ++c.hits;
-    c.weight += hit.weight;
-    c.weight_sq += hit.weight * hit.weight;
+  void record(const Hit& hit) override { commit(&cell_of(hit), hit.weight); }
+  // record() in two steps, for the tracer: prepare() at the bounce finds the cell and starts loading
+  // it, commit() after the photon's path adds the hit, so the cell's cache miss overlaps the rest of
+  // the path. commit(prepare(hit), hit.weight) == record(hit).
+  Cell* prepare(const Hit& hit) const {
+    Cell* c = &cell_of(hit);
+    __builtin_prefetch(c, 1);
+    return c;
+  }
+  static void commit(Cell* c, const Rgb& weight) {
+    ++c->hits;
+    c->weight += weight;
+    c->weight_sq += weight * weight;
   }
   void merge(const UniformGrid& other);  // same scene and depth
   void clear();
@@ -49,6 +54,12 @@ class UniformGrid : public HitSink {
   Rgb irradiance_std_error(int patch, int i, int j, std::uint64_t photons, double watts_per_weight) const;
 
  private:
+  Cell& cell_of(const Hit& hit) const {
+    // s = 1 exactly belongs to the last cell.
+    const int i = std::min(static_cast<int>(hit.s * side_), side_ - 1);
+    const int j = std::min(static_cast<int>(hit.t * side_), side_ - 1);
+    return const_cast<Cell&>(cells_[offset(hit.patch, i, j)]);
+  }
   std::size_t offset(int patch, int i, int j) const {
     return (static_cast<std::size_t>(patch) * side_ + j) * side_ + i;
   }
