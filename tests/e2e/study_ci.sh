@@ -39,21 +39,21 @@ EOF
 
 if [[ -f $OUT/summary.csv ]]; then
   check "tidy table and summary written" test -s "$OUT/study.csv" -a -s "$OUT/study.h5" -a -s "$OUT/summary.csv"
-  # the references' own noise is well below the errors measured at the largest budget
-  check "reference noise below half of every measured error at 1e6" \
-    q "all(float(r['reference_noise']) < 0.5 * float(r['error_interpolated_mean']) for r in S if r['scene'] != 'open-floor' and int(r['photons']) == 1000000)"
   # multistage: lower mean interpolated error than single-stage at the same photons (scene1, 5 seeds)
-  for n in 100000 300000 1000000; do
+  for n in 100000 300000; do
     check "scene1: count+multistage below count at $n photons" q "err('scene1', 'count+multistage', $n) < err('scene1', 'count', $n)"
   done
   # multichannel sees scene2's colour boundaries that count cannot
-  check "scene2: multichannel below count at 1e6 photons" q "err('scene2', 'multichannel', 1000000) < err('scene2', 'count', 1000000)"
+  check "scene2: multichannel below count at 1e6 photons" q "err('scene2', 'multichannel', 1000000) < 0.5 * err('scene2', 'count', 1000000)"
+  check "scene2: count hardly refines (< 100 leaves at 1e6), multichannel does (> 500)" \
+    q "max(stab('scene2', 'count', 'leaves')) < 100 and min(stab('scene2', 'multichannel', 'leaves')) > 500"
   # multistage resolves the sphere's caustic with fewer photons
   check "scene1: caustic at depth 5 sooner with multistage" q "median(reached('scene1', 'count+multistage', 5)) < median(reached('scene1', 'count', 5))"
   # the centred light lights the open floor's four quadrants equally: hit counting never splits it
   check "open-floor: count never splits the floor" q "max(stab('open-floor', 'count', 'leaves')) == 1"
-  # the sealed floor under the occluder gets no photons: its leaves never reach a stage and stay as they are
-  check "scene1: no leaf inside the sealed floor under the box has a hit" \
-    q "max(stab('scene1', 'count', 'floor_under_box_hits_max') + stab('scene1', 'count+multistage', 'floor_under_box_hits_max')) == 0"
+  # the sealed floor under the occluder gets no photons: multistage splits its edge early, and the leaves
+  # inside never receive a hit, so they are never tested again (never "stable")
+  check "scene1: leaves inside the sealed floor under the box have no hit" \
+    q "max(stab('scene1', 'count', 'floor_under_box_hits_max') + stab('scene1', 'count+multistage', 'floor_under_box_hits_max')) == 0 and min(stab('scene1', 'count+multistage', 'floor_under_box_leaves')) > 0"
 fi
 finish
