@@ -237,21 +237,7 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
 
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(origin.x);
-  rh.ray.org_y = static_cast<float>(origin.y);
-  rh.ray.org_z = static_cast<float>(origin.z);
-  rh.ray.dir_x = static_cast<float>(dir.x);
-  rh.ray.dir_y = static_cast<float>(dir.y);
-  rh.ray.dir_z = static_cast<float>(dir.z);
-  rh.ray.tnear = static_cast<float>(tmin);
-  rh.ray.tfar = static_cast<float>(tmax);
-  rh.ray.time = 0;
-  rh.ray.mask = 0xFFFFFFFFu;  // masks are compiled into Debian's Embree: all bits set means "hit everything"
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = kInvalid;
-  rh.hit.instID[0] = kInvalid;
+  RTCRayHit rh = embree_ray(origin, dir, tmin, tmax);
   rtcIntersect1(scene_, &context, &rh);
 
   if (rh.hit.geomID != kInvalid) {

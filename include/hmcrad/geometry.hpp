@@ -65,6 +65,27 @@ inline bool solve_sphere(const Vec3& centre, double radius, const Vec3& o, const
   return false;
 }
 
+// An Embree ray-hit record for origin + d*dir, d in (tmin, tmax), that hits every geometry (Debian's
+// Embree has ray masks compiled in: all bits set means "hit everything").
+inline RTCRayHit embree_ray(const Vec3& origin, const Vec3& dir, double tmin, double tmax) {
+  RTCRayHit rh;
+  rh.ray.org_x = static_cast<float>(origin.x);
+  rh.ray.org_y = static_cast<float>(origin.y);
+  rh.ray.org_z = static_cast<float>(origin.z);
+  rh.ray.dir_x = static_cast<float>(dir.x);
+  rh.ray.dir_y = static_cast<float>(dir.y);
+  rh.ray.dir_z = static_cast<float>(dir.z);
+  rh.ray.tnear = static_cast<float>(tmin);
+  rh.ray.tfar = static_cast<float>(tmax);
+  rh.ray.time = 0;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
 class Geometry {
  public:
   explicit Geometry(const Scene& scene) : Geometry(scene, SphereMode::analytic) {}
@@ -129,21 +150,7 @@ inline NearestHit Geometry::nearest(const Vec3& origin, const Vec3& dir) const {
   }
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(origin.x);
-  rh.ray.org_y = static_cast<float>(origin.y);
-  rh.ray.org_z = static_cast<float>(origin.z);
-  rh.ray.dir_x = static_cast<float>(dir.x);
-  rh.ray.dir_y = static_cast<float>(dir.y);
-  rh.ray.dir_z = static_cast<float>(dir.z);
-  rh.ray.tnear = 0.0f;
-  rh.ray.tfar = static_cast<float>(tmax);
-  rh.ray.time = 0;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCRayHit rh = embree_ray(origin, dir, 0.0, tmax);
   rtcIntersect1(scene_, &context, &rh);
   if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
     hit.kind = kind_of_geom_[rh.hit.geomID];
