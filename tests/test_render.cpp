@@ -115,7 +115,7 @@ TEST(Camera, CentreRayLooksAtTheTarget) {
 // a count: relative standard error 1 / sqrt(hits).
 TEST_F(RenderTest, OpenFloorCentrePixelMatchesTheClosedForm) {
   const std::string result = path("open-floor.h5");
-  ASSERT_EQ(shell(kBinary + " run " + kSource + "/config/open-floor.toml --photons 1000000 -q --out " + result), 0);
+  ASSERT_EQ(shell(kBinary + " run " + kSource + "/config/open-floor.toml --method uniform --grid-depth 5 --photons 1000000 -q --out " + result), 0);
   // Leaf (16, 16) of depth 5: s (along z) and t (along x) in [0.5, 0.53125], centre at x = z = 0.0625.
   const std::string exr = path("open-floor.exr");
   ASSERT_EQ(shell(kBinary + " render " + result + " --out " + exr +

@@ -167,7 +167,7 @@ TEST(SceneFiles, Scene1MatchesScenesMd) {
   expect_camera(s);
   EXPECT_EQ(s.settings.photons, 1000000u);
   EXPECT_EQ(s.settings.seed, 1u);
-  EXPECT_EQ(s.settings.method, "multichannel+multistage");
+  EXPECT_EQ(s.settings.method, "variance+multistage");
 }
 
 TEST(SceneFiles, Scene1OccluderHasFiveOutwardFaces) {
@@ -204,7 +204,7 @@ TEST(SceneFiles, Scene2MatchesScenesMd) {
   expect_camera(s);
   EXPECT_EQ(s.settings.photons, 1000000u);
   EXPECT_EQ(s.settings.seed, 1u);
-  EXPECT_EQ(s.settings.method, "multichannel+multistage");
+  EXPECT_EQ(s.settings.method, "variance+multistage");
 }
 
 TEST(SceneFiles, OpenFloorMatchesScenesMd) {
@@ -218,7 +218,7 @@ TEST(SceneFiles, OpenFloorMatchesScenesMd) {
   EXPECT_DOUBLE_EQ(s.total_power(), 300);
   EXPECT_TRUE(s.spheres.empty());
   EXPECT_FALSE(s.camera.has_value());
-  EXPECT_EQ(s.settings.method, "uniform");
+  EXPECT_EQ(s.settings.method, "variance+multistage");
   EXPECT_EQ(s.settings.grid_depth, 5);
 }
 

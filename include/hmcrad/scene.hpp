@@ -64,10 +64,10 @@ enum class Absorption {
 struct RunSettings {
   std::uint64_t photons = 1000000;
   std::uint64_t seed = 1;
-  std::string method = "multichannel+multistage";
+  std::string method = "variance+multistage";
   int grid_depth = 5;                    // uniform method: 2^d x 2^d cells per patch
   int max_depth = 12;                    // quad-tree depth limit (root = 0)
-  int min_depth = 0;                     // adaptive methods: the current layer starts at this depth
+  int min_depth = 2;                     // adaptive methods: the current layer starts at this depth (README)
   std::uint64_t max_nodes = 4000000;     // quad-tree node limit over all patches
   double roulette_weight = 0.1;          // Russian roulette below this max-channel weight (relative to emission)
   bool roulette = true;
