@@ -19,19 +19,16 @@
 #include "hmcrad/io/ply.hpp"
 #include "hmcrad/probe.hpp"
 #include "hmcrad/solution.hpp"
+#include "program.hpp"
 
 namespace hmcrad {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kBinary = HMCRAD_BINARY;
-const std::string kSource = HMCRAD_SOURCE_DIR;
-
-int shell(const std::string& command) {
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using test_support::kBinary;
+using test_support::kSource;
+using test_support::shell;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path);

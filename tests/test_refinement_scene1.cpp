@@ -9,17 +9,18 @@
 #include <string>
 
 #include "hmcrad/io/results.hpp"
+#include "program.hpp"
 
 namespace hmcrad {
 namespace {
 
-const std::string kScene = std::string(HMCRAD_SOURCE_DIR) + "/config/scene1.toml";
+const std::string kScene = test_support::kSource + "/config/scene1.toml";
 
 RunFile run_scene1(const std::string& method) {
   const std::string out = (std::filesystem::temp_directory_path() / ("refine-e2e-" + method + ".h5")).string();
-  const std::string cmd = std::string(HMCRAD_BINARY) + " run " + kScene + " --photons 200000 --method " + method +
+  const std::string cmd = test_support::kBinary + " run " + kScene + " --photons 200000 --method " + method +
                           " --force -q --out " + out + " > /dev/null";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_EQ(test_support::shell(cmd), 0) << cmd;
   RunFile f = read_run_file(out);
   std::filesystem::remove(out);
   return f;

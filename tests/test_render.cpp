@@ -16,19 +16,16 @@
 #include "hmcrad/io/image.hpp"
 #include "hmcrad/render.hpp"
 #include "hmcrad/solution.hpp"
+#include "program.hpp"
 
 namespace hmcrad {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kBinary = HMCRAD_BINARY;
-const std::string kSource = HMCRAD_SOURCE_DIR;
-
-int shell(const std::string& command) {
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using test_support::kBinary;
+using test_support::kSource;
+using test_support::shell;
 
 class RenderTest : public ::testing::Test {
  protected:
