@@ -99,29 +99,16 @@ double bare_pass(const Geometry& geometry, const Scene& scene, const std::vector
   float dependency = 0;
   const auto t0 = Clock::now();
   for (const LoggedRay& r : rays) {
-    RTCRayHit rh;
-    rh.ray.org_x = chained ? r.org[0] + dependency : r.org[0];
-    rh.ray.org_y = r.org[1];
-    rh.ray.org_z = r.org[2];
-    rh.ray.dir_x = r.dir[0];
-    rh.ray.dir_y = r.dir[1];
-    rh.ray.dir_z = r.dir[2];
-    rh.ray.tnear = 0;
-    rh.ray.tfar = INFINITY;
+    // The same record the tracer builds (embree_ray); float -> double -> float is exact.
+    const Vec3 o(chained ? r.org[0] + dependency : r.org[0], r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
+    double tmax = INFINITY;
     bool sphere_hit = false;
     if (kind == Bare::sphere_then_embree) {
-      const Vec3 o(rh.ray.org_x, r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
-      double tmax = INFINITY, t;
+      double t;
       for (const Sphere& s : scene.spheres)
         if (solve_sphere(s.centre, s.radius, o, d, 0.0, tmax, t)) tmax = t, sphere_hit = true;
-      rh.ray.tfar = static_cast<float>(tmax);
     }
-    rh.ray.time = 0;
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    RTCRayHit rh = embree_ray(o, d, 0.0, tmax);
     rtcIntersect1(rtc, &context, &rh);
     hits += sphere_hit || rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     if (chained) dependency = std::min(rh.ray.tfar, 1e30f) * 0.0f;
