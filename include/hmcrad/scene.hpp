@@ -10,14 +10,22 @@
 
 namespace hmcrad {
 
-// A parallelogram origin + s*edge_u + t*edge_v, s,t in [0,1]; its front faces cross(edge_u, edge_v).
-struct Parallelogram {
+// An element shape: the parallelogram origin + s*edge_u + t*edge_v, s,t in [0,1], or (kind triangle)
+// the triangle with corners origin, origin + edge_u, origin + edge_v: s,t >= 0, s + t <= 1. Both use
+// the same (s, t) and the same point(); the front face is the side cross(edge_u, edge_v) points to.
+enum class ShapeKind : std::uint8_t { parallelogram = 0, triangle = 1 };
+
+struct Shape {
   Vec3 origin, edge_u, edge_v;
+  ShapeKind kind = ShapeKind::parallelogram;
 
   Vec3 point(double s, double t) const { return origin + edge_u * s + edge_v * t; }
   Vec3 normal() const { return normalize(cross(edge_u, edge_v)); }
-  double area() const { return length(cross(edge_u, edge_v)); }
+  double area() const { return length(cross(edge_u, edge_v)) * (kind == ShapeKind::triangle ? 0.5 : 1.0); }
+  bool is_triangle() const { return kind == ShapeKind::triangle; }
 };
+// Most code predates triangles and names the shape by its first kind.
+using Parallelogram = Shape;
 
 // A Lambertian surface that tallies hits: the unit the quad-trees are built on.
 struct Patch {
