@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 
+#include "hmcrad/errors.hpp"
+
 namespace hmcrad {
 
 ReferenceSamples::ReferenceSamples(const Scene& scene, const RadiosityField& reference, int depth)
@@ -66,6 +68,13 @@ Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& no
 }  // namespace hmcrad
 
 namespace hmcrad {
+
+void require_closed_form_exact(const Scene& scene, const std::string& path) {
+  if (scene.patches.size() == 1 && scene.spheres.empty()) return;
+  throw InputError(path + ": --reference closed-form is exact only for direct light (one patch, no sphere, as in "
+                   "open-floor); this scene has " + std::to_string(scene.patches.size()) + " patches and " +
+                   std::to_string(scene.spheres.size()) + " spheres: make a reference with 'hmcrad reference'");
+}
 
 RadiosityField closed_form_field(const Scene& scene) {
   return [&scene](int patch, double s, double t) {

@@ -12,6 +12,16 @@
 
 namespace hmcrad {
 
+namespace {
+
+// Settings built in code (not read from a file) get the same checks as those read from one.
+void check_setting(std::string_view name, const SettingValue& value) {
+  const Setting& def = *find_setting(name);
+  if (const std::string why = def.check(value); !why.empty()) throw InputError(std::string(name) + ": " + why);
+}
+
+}  // namespace
+
 std::vector<Stage> paper_stages() {
   return {{300, 0.33}, {600, 0.22}, {1200, 0.16}, {2400, 0.11}, {4800, 0.06}};
 }
@@ -19,8 +29,7 @@ std::vector<Stage> paper_stages() {
 std::vector<Stage> single_stage() { return {{4800, 0.06}}; }
 
 std::vector<Stage> chebyshev_stages(double confidence, const std::vector<std::uint64_t>& hits) {
-  if (!(confidence > 0.0 && confidence <= 1.0))
-    throw InputError("confidence must be in (0, 1], got " + std::to_string(confidence));
+  check_setting("confidence", confidence);
   std::vector<Stage> stages;
   for (std::uint64_t n : hits) {
     if (n == 0) throw InputError("stage hit counts must be positive");
@@ -52,16 +61,6 @@ constexpr std::pair<const char*, Measure> kMeasures[] = {
   throw InputError("subdivision method '" + method + "': " + why + "; accepted: " + kAccepted);
 }
 
-void check_stages(const std::vector<Stage>& stages) {
-  for (std::size_t i = 0; i < stages.size(); ++i) {
-    if (stages[i].hits == 0) throw InputError("stage " + std::to_string(i) + ": hits must be positive");
-    if (!(stages[i].threshold > 0.0) || !std::isfinite(stages[i].threshold))
-      throw InputError("stage " + std::to_string(i) + ": threshold must be positive");
-    if (i > 0 && stages[i].hits <= stages[i - 1].hits)
-      throw InputError("stage " + std::to_string(i) + ": hits must increase from stage to stage");
-  }
-}
-
 }  // namespace
 
 Criterion parse_criterion(const std::string& method, const RunSettings& settings) {
@@ -87,11 +86,10 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   }
 
   const std::vector<Stage> table = settings.stages.empty() ? paper_stages() : settings.stages;
-  check_stages(table);
+  check_setting("stages", table);
   // Without multistage only the table's last (most demanding) stage is used: Tobler et al.'s rule.
   criterion.stages = multistage ? table : std::vector<Stage>{table.back()};
-  if (criterion.measure == Measure::variance && !(settings.confidence > 0.0 && settings.confidence <= 1.0))
-    throw InputError("confidence must be in (0, 1] for the variance criterion");
+  if (criterion.measure == Measure::variance) check_setting("confidence", settings.confidence);
   criterion.k = 1.0 / std::sqrt(settings.confidence);
   criterion.retest = settings.retest_after_last_stage;
   return criterion;

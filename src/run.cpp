@@ -18,6 +18,7 @@
 #include "hmcrad/progress.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/run_state.hpp"
+#include "hmcrad/settings.hpp"
 #include "hmcrad/tally.hpp"
 #include "hmcrad/transport.hpp"
 
@@ -28,11 +29,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_requested = 0;
 extern "C" void on_stop_signal(int) { g_stop_requested = 1; }
 
-void install_stop_handlers() {
-  std::signal(SIGTERM, on_stop_signal);
-  std::signal(SIGUSR1, on_stop_signal);
-}
-
 using Clock = std::chrono::steady_clock;
 
 // The root checks what only it can see (output paths); every rank learns the verdict.
@@ -40,6 +36,11 @@ std::string check_outputs(const RunOptions& o, const std::string& checkpoint) {
   namespace fs = std::filesystem;
   if (fs::exists(o.out) && !o.force)
     return o.out + ": a result already exists; pass --force to replace it or choose another --out";
+  // A checkpoint this run did not write is someone's work: continue it, or replace it knowingly.
+  std::error_code ec;
+  if (fs::exists(checkpoint) && !o.force && !(!o.resume.empty() && fs::equivalent(o.resume, checkpoint, ec)))
+    return checkpoint + ": a checkpoint of an earlier run exists; continue it with --resume " + checkpoint +
+           ", or pass --force to replace it";
   for (const std::string& path : {o.out, checkpoint}) {
     const std::string probe = path + ".tmp";
     std::ofstream f(probe);
@@ -55,6 +56,17 @@ bool agree_on_error(const Comm& comm, std::string error) {
   comm.broadcast(error);
   if (!error.empty() && comm.is_root()) std::fprintf(stderr, "hmcrad: %s\n", error.c_str());
   return !error.empty();
+}
+
+// Like agree_on_error, for errors any rank may see alone (reading a checkpoint on its own node):
+// each rank that failed says so, and every rank learns that one did.
+bool agree_on_any_error(const Comm& comm, const std::string& error) {
+  const bool failed = comm.any(!error.empty());
+  if (!error.empty()) {
+    if (comm.is_root()) std::fprintf(stderr, "hmcrad: %s\n", error.c_str());
+    else std::fprintf(stderr, "hmcrad: rank %d: %s\n", comm.rank(), error.c_str());
+  }
+  return failed;
 }
 
 std::string serialise_splits(const std::vector<NodeId>& splits) {
@@ -74,17 +86,28 @@ std::vector<NodeId> deserialise_splits(const std::string& bytes) {
   return splits;
 }
 
-// Refuses a checkpoint that is not a continuation of this run.
-std::string check_resume(const RunFile& ck, const Scene& scene, const std::string& method) {
+// A setting's value as it would be typed after its flag.
+std::string typed(const Setting& def, const SettingValue& v) {
+  if (const auto* t = std::get_if<std::string>(&v)) return *t;
+  return def.format(v);
+}
+
+// Refuses a checkpoint that is not a continuation of this run: another scene, or any setting that
+// affects the result (every one in the table of settings but `photons`) with another value.
+std::string check_resume(const RunFile& ck, const Scene& scene, const Criterion& criterion) {
   if (!ck.checkpoint) return ck.path + ": this is a finished result, not a checkpoint; nothing to resume";
   if (ck.scene.text != scene.text)
     return ck.path + ": checkpoint is from another scene (" + ck.scene.path + "); resume with that scene file";
-  if (ck.meta.method != method)
-    return ck.path + ": checkpoint is from method '" + ck.meta.method + "', not '" + method +
-           "'; resume with --method " + ck.meta.method;
-  if (ck.scene.settings.seed != scene.settings.seed)
-    return ck.path + ": checkpoint has seed " + std::to_string(ck.scene.settings.seed) + ", not " +
-           std::to_string(scene.settings.seed);
+  for (const Setting& def : settings()) {
+    if (!def.fixed_on_resume) continue;
+    const SettingValue was = def.get(ck.scene.settings), now = def.get(scene.settings);
+    if (was == now) continue;
+    return ck.path + ": the checkpoint was run with " + std::string(def.name) + " " + def.format(was) +
+           ", this run has " + def.format(now) + "; a resume must keep every setting that affects the result" +
+           (def.flag ? ": resume with " + def.flag_name() + " " + typed(def, was) : "");
+  }
+  if (ck.meta.criterion.stages != criterion.stages)
+    return ck.path + ": the checkpoint was run with another stage table (/run/stages); resume with the same stages";
   if (ck.state.photons_done > scene.settings.photons)
     return ck.path + ": checkpoint is past the requested --photons";
   return "";
@@ -114,6 +137,7 @@ struct Loop {
   std::unique_ptr<Solution> reference_solution;  // root only, with --reference
   std::unique_ptr<ReferenceSamples> reference;
   double measuring_seconds = 0;                   // spent measuring errors: not part of the run's time
+  bool wrote_checkpoint = false;                  // this run wrote checkpoint_path (or resumed from it)
 
   // Root: the error of the current state against the reference, recorded in the epoch's history.
   void measure(EpochRecord& record) {
@@ -168,6 +192,7 @@ struct Loop {
 
   void load_reference(const std::string& path) {
     if (path == "closed-form") {
+      require_closed_form_exact(scene, scene.path);
       reference = std::make_unique<ReferenceSamples>(scene, closed_form_field(scene));
       return;
     }
@@ -176,8 +201,9 @@ struct Loop {
     reference = std::make_unique<ReferenceSamples>(scene, field_of(*reference_solution, false));
   }
 
-  void write_checkpoint() const {
+  void write_checkpoint() {
     if (comm.is_root()) write_run_file(checkpoint_path, true, scene, meta, state);
+    wrote_checkpoint = true;
   }
 
   int execute() {
@@ -242,7 +268,7 @@ struct Loop {
   void finish() const {
     write_run_file(options.out, false, scene, meta, state);
     std::error_code ec;
-    std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
+    if (wrote_checkpoint) std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
     const TraceStats t = state.stats.totals();
     std::printf("hmcrad: wrote %s: %zu leaves, %zu nodes, %llu photons, %.2f s on %d rank(s)\n",
                 options.out.c_str(), state.forest.current_nodes().size(), state.forest.size(),
@@ -264,13 +290,18 @@ struct Loop {
 
 void request_stop() { g_stop_requested = 1; }
 
+void install_stop_handlers() {
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGUSR1, on_stop_signal);
+}
+
 std::string default_checkpoint_path(const std::string& out) {
   std::filesystem::path p(out);
   return (p.parent_path() / (p.stem().string() + ".checkpoint.h5")).string();
 }
 
 int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
-  install_stop_handlers();
+  install_stop_handlers();  // again, in case a caller did not: harmless
   Loop loop(scene, options, comm,
             options.checkpoint.empty() ? default_checkpoint_path(options.out) : options.checkpoint);
   const std::string method = scene.settings.method;
@@ -302,18 +333,29 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     std::string error;
     try {
       RunFile ck = read_run_file(options.resume);
-      error = check_resume(ck, scene, method);
+      if (comm.is_root()) error = check_resume(ck, scene, loop.criterion);
       loop.state = std::move(ck.state);
+      std::error_code ec;
+      loop.wrote_checkpoint = std::filesystem::equivalent(options.resume, loop.checkpoint_path, ec);
     } catch (const InputError& e) {
       error = e.what();
     }
-    if (agree_on_error(comm, comm.is_root() ? error : "")) return kExitInputError;
+    if (agree_on_any_error(comm, error)) return kExitInputError;
   } else {
     const int patches = int(scene.patches.size());
     loop.state.forest = loop.uniform ? Forest::uniform(patches, scene.settings.grid_depth)
                                      : Forest::adaptive(patches, scene.settings.max_depth, scene.settings.min_depth);
   }
-  return loop.execute();
+  // What fails now (a full disk, a write error on the root) is seen by one rank while the others wait
+  // in a collective: end them all, with this rank's message, rather than let the job hang.
+  try {
+    return loop.execute();
+  } catch (const std::exception& e) {
+    if (comm.size() == 1) throw;
+    std::fprintf(stderr, "hmcrad: error on rank %d: %s; ending every rank\n", comm.rank(), e.what());
+    std::fflush(stderr);
+    comm.abort(1);
+  }
 }
 
 }  // namespace hmcrad

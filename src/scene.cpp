@@ -69,55 +69,17 @@ namespace {
 
 // The keys each table accepts; unknown keys are errors (a typo must not silently become a default).
 constexpr std::string_view kTopLevel[] = {"run", "camera", "patch", "box", "light", "sphere"};
-// clang-format off
-constexpr std::string_view kRunKeys[] = {
-    "photons", "seed", "method", "grid_depth", "min_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
-    "absorption", "max_path_length", "stages", "confidence", "retest_after_last_stage", "epoch_photons"};
-// clang-format on
 constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "reflectance"};
 constexpr std::string_view kBoxKeys[] = {"name", "min", "max", "reflectance", "omit"};
 constexpr std::string_view kLightKeys[] = {"name", "origin", "edge_u", "edge_v", "power"};
 constexpr std::string_view kSphereKeys[] = {"name", "centre", "radius", "ior"};
 constexpr std::string_view kCameraKeys[] = {"eye", "look_at", "up", "vfov", "width", "height"};
-constexpr std::string_view kAbsorption[] = {"suppressed", "pattanaik"};
 
 // Edges whose cross product is below this fraction of |u||v| are treated as parallel: such a patch
 // has no usable normal and its area is rounding noise.
 constexpr double kDegenerateSine = 1e-9;
 
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t substitute = diagonal + (a[i - 1] == b[j - 1] ? 0 : 1);
-      diagonal = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, substitute});
-    }
-  }
-  return row[b.size()];
-}
-
-std::string join(Keys keys) {
-  std::string out;
-  for (std::string_view k : keys) out += (out.empty() ? "" : ", ") + std::string(k);
-  return out;
-}
-
-// "; did you mean 'x'?" when one valid name is close, else the list of valid names.
-std::string suggestion(std::string_view given, Keys valid) {
-  std::string_view best;
-  std::size_t best_distance = std::numeric_limits<std::size_t>::max();
-  for (std::string_view v : valid) {
-    const std::size_t d = edit_distance(given, v);
-    if (d < best_distance) best = v, best_distance = d;
-  }
-  // Allow about one typo per three letters; a short key is too easily "close" to anything.
-  if (best_distance <= std::max<std::size_t>(1, given.size() / 3)) return "; did you mean '" + std::string(best) + "'?";
-  return "; expected one of: " + join(valid);
-}
+std::string suggestion(std::string_view given, Keys valid) { return did_you_mean(given, valid); }
 
 std::string format(double x) {
   std::ostringstream out;
@@ -418,53 +380,46 @@ class Reader {
     return out;
   }
 
-  RunSettings run(const toml::table& t) const {
-    check_keys(t, kRunKeys, "[run]");
-    RunSettings s;
-    constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
-    constexpr std::int64_t kMaxDepth = 20;  // 4^20 cells per patch is far beyond any memory
-    const auto count = [&](const char* key, std::int64_t lo, std::int64_t hi, auto& field) {
-      if (const toml::node* n = t.get(key))
-        field = static_cast<std::remove_reference_t<decltype(field)>>(integer(*n, std::string(key), lo, hi));
-    };
-    count("photons", 1, kMax, s.photons);
-    count("seed", 0, kMax, s.seed);
-    count("grid_depth", 0, kMaxDepth, s.grid_depth);
-    count("max_depth", 0, kMaxDepth, s.max_depth);
-    count("min_depth", 0, 8, s.min_depth);
-    count("max_nodes", 1, kMax, s.max_nodes);
-    count("max_path_length", 1, std::numeric_limits<int>::max(), s.max_path_length);
-    count("epoch_photons", 0, kMax, s.epoch_photons);
-    if (const toml::node* n = t.get("method")) s.method = string(*n, "method in [run]");
-    if (const toml::node* n = t.get("roulette")) s.roulette = boolean(*n, "roulette in [run]");
-    if (const toml::node* n = t.get("retest_after_last_stage"))
-      s.retest_after_last_stage = boolean(*n, "retest_after_last_stage in [run]");
-    if (const toml::node* n = t.get("roulette_weight")) {
-      s.roulette_weight = finite(*n, "roulette_weight in [run]");
-      if (!(s.roulette_weight > 0 && s.roulette_weight <= 1))
-        fail(n->source(), "roulette_weight in [run]: must be in (0, 1] (a fraction of the emitted weight), got " +
-                              format(s.roulette_weight));
+  // A [run] value in its setting's type; the range and every other check is the setting's own
+  // (src/settings.cpp), so the scene file and the command line accept exactly the same values.
+  SettingValue value(const Setting& def, const toml::node& n) const {
+    const std::string what = std::string(def.name) + " in [run]";
+    switch (def.type) {
+      case SettingType::integer:
+        return integer(n, what, std::numeric_limits<std::int64_t>::min(), std::numeric_limits<std::int64_t>::max());
+      case SettingType::real: return number(n, what);
+      case SettingType::boolean: return boolean(n, what);
+      case SettingType::choice: {
+        const std::string word = string(n, what);
+        if (def.check(word).empty()) return word;
+        const std::vector<std::string_view> choices(def.choices.begin(), def.choices.end());
+        fail(n.source(), what + ": unknown value '" + word + "'" + suggestion(word, choices));
+      }
+      case SettingType::text: return string(n, what);
+      case SettingType::stages: return stages(n);
     }
-    if (const toml::node* n = t.get("confidence")) {
-      s.confidence = finite(*n, "confidence in [run]");
-      if (!(s.confidence > 0 && s.confidence < 1))
-        fail(n->source(), "confidence in [run]: must be strictly between 0 and 1, got " + format(s.confidence));
-    }
-    if (const toml::node* n = t.get("absorption")) s.absorption = absorption(*n);
-    if (const toml::node* n = t.get("stages")) s.stages = stages(*n);
-    return s;
+    fail(n.source(), what + ": unsupported setting type");
   }
 
-  Absorption absorption(const toml::node& n) const {
-    const std::string name = string(n, "absorption in [run]");
-    if (name == "suppressed") return Absorption::suppressed;
-    if (name == "pattanaik") return Absorption::pattanaik;
-    fail(n.source(), "absorption in [run]: unknown model '" + name + "'" + suggestion(name, kAbsorption));
+  RunSettings run(const toml::table& t) const {
+    std::vector<std::string_view> keys;
+    for (const Setting& def : settings()) keys.push_back(def.name);
+    check_keys(t, keys, "[run]");
+    RunSettings s;
+    for (const Setting& def : settings()) {
+      const toml::node* n = t.get(def.name);
+      if (!n) continue;
+      const SettingValue v = value(def, *n);
+      if (const std::string why = def.check(v); !why.empty())
+        fail(n->source(), std::string(def.name) + " in [run]: " + why);
+      def.set(s, v);
+    }
+    return s;
   }
 
   // A run or camera key written above every table is the likely slip; say where it belongs.
   static std::string top_level_hint(const std::string& key) {
-    if (contains(kRunKeys, key)) return "; it belongs in [run]";
+    if (find_setting(key)) return "; it belongs in [run]";
     if (contains(kCameraKeys, key)) return "; it belongs in [camera]";
     return suggestion(key, kTopLevel);
   }

@@ -490,16 +490,16 @@ TEST(BadInput, CameraMissingEye) {
 }
 
 TEST(BadInput, RunPhotonsZero) {
-  expect_error("[run]\nphotons = 0\n" + kFloor + kLight, "0\n", "photons must be at least 1, got 0");
+  expect_error("[run]\nphotons = 0\n" + kFloor + kLight, "0\n", "photons in [run]: must be in 1..1000000000000000, got 0");
 }
 
 TEST(BadInput, RunNegativeSeed) {
-  expect_error("[run]\nseed = -3\n" + kFloor + kLight, "-3", "seed must be at least 0");
+  expect_error("[run]\nseed = -3\n" + kFloor + kLight, "-3", "seed in [run]: must be at least 0");
 }
 
 TEST(BadInput, RunDepthOutOfRange) {
-  expect_error("[run]\nmax_depth = 21\n" + kFloor + kLight, "21", "max_depth must be in 0..20, got 21");
-  expect_error("[run]\ngrid_depth = -1\n" + kFloor + kLight, "-1", "grid_depth must be in 0..20, got -1");
+  expect_error("[run]\nmax_depth = 21\n" + kFloor + kLight, "21", "max_depth in [run]: must be in 0..20, got 21");
+  expect_error("[run]\ngrid_depth = -1\n" + kFloor + kLight, "-1", "grid_depth in [run]: must be in 0..12, got -1");
 }
 
 TEST(BadInput, RunMethodNotAString) {
@@ -507,7 +507,7 @@ TEST(BadInput, RunMethodNotAString) {
 }
 
 TEST(BadInput, RunConfidenceOutOfRange) {
-  expect_error("[run]\nconfidence = 1.0\n" + kFloor + kLight, "1.0", "strictly between 0 and 1");
+  expect_error("[run]\nconfidence = 1.0\n" + kFloor + kLight, "1.0", "confidence in [run]: must be in (0, 1), got 1");
 }
 
 TEST(BadInput, RunRouletteWeightOutOfRange) {
@@ -520,7 +520,7 @@ TEST(BadInput, RunRouletteNotBoolean) {
 
 TEST(BadInput, RunUnknownAbsorption) {
   expect_error("[run]\nabsorption = \"patanaik\"\n" + kFloor + kLight, "\"patanaik\"",
-               "unknown model 'patanaik'; did you mean 'pattanaik'?");
+               "unknown value 'patanaik'; did you mean 'pattanaik'?");
 }
 
 TEST(BadInput, RunStagesNotIncreasing) {

@@ -42,5 +42,8 @@ RadiosityField field_of(const Solution& solution, bool interpolate);
 Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& normal);
 // Radiosity of direct light only, unoccluded, from every light: the reference for open-floor.
 RadiosityField closed_form_field(const Scene& scene);
+// The closed form is the exact answer only where light arrives straight from the lights: one patch
+// (a plane cannot light itself) and no sphere. Throws InputError naming `path` otherwise.
+void require_closed_form_exact(const Scene& scene, const std::string& path);
 
 }  // namespace hmcrad

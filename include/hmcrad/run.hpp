@@ -29,6 +29,11 @@ std::string default_checkpoint_path(const std::string& out);
 // Returns the process exit code: 0 done, kExitCheckpointed after a requested stop, kExitInputError.
 int run(const Scene& scene, const RunOptions& options, const Comm& comm);
 
+// SIGTERM and SIGUSR1 request a stop (checkpoint at the next epoch boundary, exit 75). Installed by
+// the command line before anything slow (MPI start-up, reading a checkpoint), so a signal during
+// start-up ends in the same clean exit.
+void install_stop_handlers();
+
 // Ask the running loop to checkpoint and stop at the next epoch boundary (what SIGTERM/SIGUSR1 do).
 void request_stop();
 

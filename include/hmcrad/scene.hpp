@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "hmcrad/settings.hpp"
 #include "hmcrad/vec3.hpp"
 
 namespace hmcrad {
@@ -53,38 +54,6 @@ struct Camera {
   Vec3 eye{0, 0, 0}, look_at{0, 0, -1}, up{0, 1, 0};
   double vfov_degrees = 60;
   int width = 640, height = 512;
-};
-
-// One subdivision stage: test a node once its hits reach `hits`; split if a preview child differs
-// from it by more than `threshold` (relative).
-struct Stage {
-  std::uint64_t hits = 4800;
-  double threshold = 0.06;
-  bool operator==(const Stage&) const = default;
-};
-
-// How photons lose energy at diffuse surfaces.
-enum class Absorption {
-  suppressed,  // weight *= reflectance, Russian roulette below the weight threshold (the paper)
-  pattanaik,   // reflect with probability mean(reflectance), absorb otherwise (Pattanaik & Mudur)
-};
-
-struct RunSettings {
-  std::uint64_t photons = 1000000;
-  std::uint64_t seed = 1;
-  std::string method = "variance+multistage";
-  int grid_depth = 5;                    // uniform method: 2^d x 2^d cells per patch
-  int max_depth = 12;                    // quad-tree depth limit (root = 0)
-  int min_depth = 2;                     // adaptive methods: the current layer starts at this depth (README)
-  std::uint64_t max_nodes = 4000000;     // quad-tree node limit over all patches
-  double roulette_weight = 0.1;          // Russian roulette below this max-channel weight (relative to emission)
-  bool roulette = true;
-  Absorption absorption = Absorption::suppressed;
-  int max_path_length = 1000;            // bounces; photons ended here are counted and reported
-  std::vector<Stage> stages;             // the multistage table; empty = derive from defaults
-  double confidence = 0.1;               // for the variance criterion and derived stage tables
-  bool retest_after_last_stage = true;   // test again at every multiple of the last stage's hits
-  std::uint64_t epoch_photons = 0;       // 0 = automatic
 };
 
 struct Scene {

@@ -52,6 +52,7 @@ void add_error(CLI::App& app, Action& action) {
       std::unique_ptr<Solution> ref;
       RadiosityField field;
       if (args->reference == "closed-form") {
+        require_closed_form_exact(result.scene(), args->result);
         field = closed_form_field(result.scene());
       } else {
         ref = std::make_unique<Solution>(Solution::load(args->reference));

@@ -21,6 +21,7 @@ struct ExportArgs {
 int run_export(const ExportArgs& a) {
   if (!a.force && std::filesystem::exists(a.ply))
     throw InputError(a.ply + ": a mesh already exists; pass --force to replace it");
+  require_writable(a.ply);
   const Solution solution = Solution::load(a.result);
   const SurfaceMesh mesh = surface_mesh(solution, a.interpolate, a.exposure);
   write_ply(a.ply, mesh, a.ascii);

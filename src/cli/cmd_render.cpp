@@ -41,9 +41,11 @@ std::string preview_path(const std::string& exr) {
 void check_outputs(const RenderArgs& a) {
   if (std::filesystem::path(a.out).extension() != ".exr")
     throw InputError(a.out + ": the image name must end in .exr (the PNG preview goes beside it)");
-  if (a.force) return;
-  for (const std::string& p : {a.out, preview_path(a.out)})
-    if (std::filesystem::exists(p)) throw InputError(p + ": an image already exists; pass --force to replace it");
+  for (const std::string& p : {a.out, preview_path(a.out)}) {
+    if (!a.force && std::filesystem::exists(p))
+      throw InputError(p + ": an image already exists; pass --force to replace it");
+    require_writable(p);
+  }
 }
 
 int run_render(const RenderArgs& a) {
@@ -85,7 +87,7 @@ void add_render(CLI::App& app, Action& action) {
   cmd->add_option("--specular-depth", args->options.max_specular_depth, "Glass interactions per eye path")
       ->capture_default_str()->check(CLI::Range(0, 64));
   cmd->add_option("--threads", args->options.threads, "Rendering threads (0 = one per hardware thread)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(at_least(0));
   cmd->add_flag("--force", args->force, "Replace an existing image");
   cmd->add_flag("--quiet,-q", args->quiet, "No summary line");
   cmd->footer("A scene without a [camera] is seen from 30 degrees above and in front (+z), looking at the centre of its\n"

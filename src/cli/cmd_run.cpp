@@ -1,10 +1,15 @@
 // hmcrad run SCENE.toml: trace photons into the forest (or a uniform grid) and write the result.
+#include <algorithm>
+#include <cctype>
+#include <map>
 #include <memory>
 
 #include "commands.hpp"
 #include "hmcrad/comm.hpp"
+#include "hmcrad/errors.hpp"
 #include "hmcrad/run.hpp"
 #include "hmcrad/scene.hpp"
+#include "hmcrad/settings.hpp"
 
 namespace hmcrad::cli {
 
@@ -12,21 +17,37 @@ namespace {
 
 struct RunArgs {
   std::string scene;
-  std::optional<std::uint64_t> photons, seed, epoch_photons, max_nodes;
-  std::optional<std::string> method;
-  std::optional<int> grid_depth, max_depth, min_depth;
+  std::map<std::string, std::string> flags;  // setting name -> the flag's text, for the flags given
   RunOptions options;
 };
 
-void apply_overrides(const RunArgs& a, RunSettings& s) {
-  if (a.photons) s.photons = *a.photons;
-  if (a.seed) s.seed = *a.seed;
-  if (a.method) s.method = *a.method;
-  if (a.grid_depth) s.grid_depth = *a.grid_depth;
-  if (a.max_depth) s.max_depth = *a.max_depth;
-  if (a.min_depth) s.min_depth = *a.min_depth;
-  if (a.max_nodes) s.max_nodes = *a.max_nodes;
-  if (a.epoch_photons) s.epoch_photons = *a.epoch_photons;
+// The flags of every setting, from the one table of settings (include/hmcrad/settings.hpp).
+void add_setting_flags(CLI::App& cmd, RunArgs& args) {
+  const RunSettings defaults;
+  for (const Setting& def : settings()) {
+    if (!def.flag) continue;
+    std::string names = def.flag_name();
+    if (def.short_flag) names += ",-" + std::string(1, def.short_flag);
+    const std::string help = std::string(def.help) + " [" + def.valid() + "; default " + def.format(def.get(defaults)) +
+                             "; overrides [run] " + std::string(def.name) + "]";
+    std::string type = def.type_name();
+    std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) { return std::toupper(c); });
+    cmd.add_option_function<std::string>(
+           names, [&args, name = std::string(def.name)](const std::string& text) { args.flags[name] = text; }, help)
+        ->type_name(type);
+  }
+}
+
+// Flags over the scene file's [run] values, each checked exactly as the scene file's value would be.
+void apply_flags(const RunArgs& a, Scene& scene) {
+  for (const auto& [name, text] : a.flags) {
+    const Setting& def = *find_setting(name);
+    SettingValue v;
+    if (const std::string why = def.parse(text, v); !why.empty()) throw InputError(def.flag_name() + ": " + why);
+    def.set(scene.settings, v);
+  }
+  if (const std::string why = check_setting_combination(scene.settings, scene.patches.size()); !why.empty())
+    throw InputError(scene.path + ": " + why + " (the scene's [run] table and the flags together)");
 }
 
 }  // namespace
@@ -35,25 +56,15 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand("run", "Trace photons for a scene and write its radiosity solution (HDF5).");
   cmd->add_option("scene", args->scene, "Scene file (TOML), e.g. config/scene1.toml")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--photons,-n", args->photons, "Photons to trace in total (overrides [run] photons)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed,-s", args->seed, "Random seed: photon i draws from Philox(seed, i)");
-  cmd->add_option("--method,-m", args->method,
-                  "uniform | count | multichannel | variance, each but uniform optionally +multistage");
-  cmd->add_option("--grid-depth", args->grid_depth, "uniform: 2^D x 2^D cells per patch")->check(CLI::Range(0, 12));
-  cmd->add_option("--max-depth", args->max_depth, "Quad-tree depth limit")->check(CLI::Range(1, 20));
-  cmd->add_option("--min-depth", args->min_depth, "Adaptive methods: start the current layer at this depth")
-      ->check(CLI::Range(0, 8));
-  cmd->add_option("--max-nodes", args->max_nodes, "Quad-tree node limit over all patches")->check(CLI::PositiveNumber);
-  cmd->add_option("--epoch-photons", args->epoch_photons,
-                  "Photons per epoch between subdivision decisions (0 = growing epochs, the default)");
+  add_setting_flags(*cmd, *args);
   cmd->add_option("--out,-o", args->options.out, "Result file (HDF5)")->capture_default_str();
   cmd->add_flag("--force", args->options.force, "Replace an existing result file");
   cmd->add_option("--resume", args->options.resume, "Continue from this checkpoint (any rank count)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--checkpoint", args->options.checkpoint, "Checkpoint file (default: OUT with .checkpoint.h5)");
   cmd->add_option("--checkpoint-every", args->options.checkpoint_every_epochs, "Checkpoint every K epochs (0 = off)");
-  cmd->add_option("--checkpoint-seconds", args->options.checkpoint_seconds, "Checkpoint every T seconds (0 = off)");
+  cmd->add_option("--checkpoint-seconds", args->options.checkpoint_seconds, "Checkpoint every T seconds (0 = off)")
+      ->check(at_least(0));
   cmd->add_option("--reference", args->options.reference,
                   "Reference result (or 'closed-form' for open-floor): record the error at 1,2,3,5 x 10^k photons")
       ->check(CLI::ExistingFile | CLI::IsMember({"closed-form"}));
@@ -62,8 +73,9 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
               "Run on several ranks with: mpirun -np P hmcrad run SCENE.toml");
   cmd->callback([&action, args, argc, argv] {
     action = [args, argc, argv]() -> int {
+      install_stop_handlers();
       Scene scene = load_scene(args->scene);
-      apply_overrides(*args, scene.settings);
+      apply_flags(*args, scene);
       Comm comm(argc, argv);
       return run(scene, args->options, comm);
     };

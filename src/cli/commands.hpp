@@ -16,6 +16,15 @@ void add_render(CLI::App& app, Action& action);
 void add_export(CLI::App& app, Action& action);
 void add_error(CLI::App& app, Action& action);
 void add_reference(CLI::App& app, Action& action, int* argc, char*** argv);
+void add_settings(CLI::App& app, Action& action);
+
+// A finite number of at least `lo`; its message names the bound as written (CLI11's own range
+// validators print the largest double in full, 310 digits).
+CLI::Validator at_least(double lo);
+
+// Throws InputError naming `path` when a file cannot be created there (the folder is missing or not
+// writable); nothing is left behind. Checked before the work, so that none is lost to a typo.
+void require_writable(const std::string& path);
 
 // Rank of this process as the MPI launcher announces it (0 when not launched by one), so that only
 // one rank prints errors found before MPI starts.

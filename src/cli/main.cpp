@@ -1,12 +1,45 @@
 // hmcrad: hierarchical Monte Carlo radiosity by photon shooting (see README.md).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <cstdio>
 #include <cstdlib>
+#include <string_view>
+#include <vector>
 
 #include "commands.hpp"
 #include "hmcrad/errors.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad::cli {
+
+CLI::Validator at_least(double lo) {
+  std::ostringstream bound;
+  bound << lo;
+  return CLI::Validator(
+      [lo, b = bound.str()](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size()) return "expected a number, got '" + text + "'";
+        if (!std::isfinite(v) || v < lo) return "must be a finite number of at least " + b + ", got " + text;
+        return "";
+      },
+      ">= " + bound.str());
+}
+
+void require_writable(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(path + ": is a folder; give a file name");
+  const std::string probe = path + ".tmp";
+  const bool existed = fs::exists(probe, ec);
+  std::ofstream f(probe, std::ios::app);
+  if (!f) throw InputError(path + ": cannot write here (does the folder exist and is it writable?)");
+  f.close();
+  if (!existed) fs::remove(probe, ec);
+}
 
 int launcher_rank() {
   for (const char* var : {"OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"})
@@ -36,6 +69,14 @@ int main(int argc, char** argv) {
   cli::add_export(app, action);
   cli::add_error(app, action);
   cli::add_reference(app, action, &argc, &argv);
+  cli::add_settings(app, action);
+  // CLI11 reads an unknown first word as a missing subcommand; name it instead.
+  std::vector<std::string_view> names;
+  for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+  if (argc > 1 && argv[1][0] != '-' && std::find(names.begin(), names.end(), argv[1]) == names.end()) {
+    return cli::input_error("unknown command '" + std::string(argv[1]) + "'" + did_you_mean(argv[1], names) +
+                            " (see 'hmcrad --help')");
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -36,6 +36,10 @@ void Group::fail(const std::string& what) const {
   throw std::runtime_error(file_ + ": " + what + (path_.empty() || path_ == "/" ? "" : " (in " + path_ + ")"));
 }
 
+void Group::close() {
+  if (h_.close() < 0) fail("cannot finish writing the file (is the disk full?)");
+}
+
 Group Group::create_group(const std::string& name) const {
   Handle g(H5Gcreate2(id(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   if (g.id() < 0) fail("cannot create group '" + name + "'");

@@ -1,11 +1,13 @@
 #include "hmcrad/io/results.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/io/h5.hpp"
+#include "hmcrad/settings.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad {
@@ -165,6 +167,47 @@ void write_stages(const h5::Group& g, const std::vector<Stage>& stages) {
   g.write("stages", table, 2);
 }
 
+// Every scalar setting as a /run attribute of the same name (the stage table actually used is the
+// /run/stages dataset); booleans as int64 0/1.
+void write_settings(const h5::Group& run, const RunSettings& s) {
+  for (const Setting& def : settings()) {
+    const SettingValue v = def.get(s);
+    if (const auto* i = std::get_if<std::int64_t>(&v)) run.set_attr(std::string(def.name), *i);
+    else if (const auto* d = std::get_if<double>(&v)) run.set_attr(std::string(def.name), *d);
+    else if (const auto* b = std::get_if<bool>(&v)) run.set_attr(std::string(def.name), std::int64_t(*b));
+    else if (const auto* t = std::get_if<std::string>(&v)) run.set_attr(std::string(def.name), *t);
+  }
+}
+
+// Settings written after some files of this format were: their value in files without them.
+constexpr std::pair<const char*, std::int64_t> kAbsentMeans[] = {{"min_depth", 0}};
+
+// The settings the run used, each checked as the scene file's would be: a damaged file is refused,
+// never run with a value no user could have given.
+void read_settings(const h5::Group& run, RunSettings& s) {
+  for (const Setting& def : settings()) {
+    const std::string name(def.name);
+    SettingValue v = def.get(s);
+    if (!run.has_attr(name)) {
+      const auto legacy = std::find_if(std::begin(kAbsentMeans), std::end(kAbsentMeans),
+                                       [&](const auto& e) { return name == e.first; });
+      if (legacy != std::end(kAbsentMeans)) def.set(s, SettingValue(legacy->second));
+      else if (def.type != SettingType::stages) run.fail("missing attribute '" + name + "'");
+      continue;
+    }
+    switch (def.type) {
+      case SettingType::integer: v = run.attr_int(name); break;
+      case SettingType::real: v = run.attr_double(name); break;
+      case SettingType::boolean: v = run.attr_int(name) != 0; break;
+      case SettingType::choice:
+      case SettingType::text: v = run.attr_string(name); break;
+      case SettingType::stages: continue;
+    }
+    if (const std::string why = def.check(v); !why.empty()) run.fail("attribute '" + name + "' " + why);
+    def.set(s, v);
+  }
+}
+
 void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, const RunMeta& meta,
                     const RunState& state) {
   f.set_attr("filetype", std::string(checkpoint ? kCheckpointFileType : kResultFileType));
@@ -176,23 +219,10 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 
   const RunSettings& s = scene.settings;
   const h5::Group run = f.create_group("run");
-  run.set_attr("method", meta.method);
-  run.set_attr("seed", std::int64_t(s.seed));
-  run.set_attr("photons", std::int64_t(s.photons));
+  write_settings(run, s);
   run.set_attr("photons_done", std::int64_t(state.photons_done));
   run.set_attr("epochs_done", std::int64_t(state.epochs_done));
-  run.set_attr("epoch_photons", std::int64_t(s.epoch_photons));
-  run.set_attr("grid_depth", std::int64_t(s.grid_depth));
-  run.set_attr("max_depth", std::int64_t(s.max_depth));
-  run.set_attr("min_depth", std::int64_t(s.min_depth));
-  run.set_attr("max_nodes", std::int64_t(s.max_nodes));
-  run.set_attr("roulette", std::int64_t(s.roulette));
-  run.set_attr("roulette_weight", s.roulette_weight);
-  run.set_attr("absorption", std::string(s.absorption == Absorption::pattanaik ? "pattanaik" : "suppressed"));
-  run.set_attr("max_path_length", std::int64_t(s.max_path_length));
-  run.set_attr("confidence", s.confidence);
   run.set_attr("variance_k", meta.criterion.k);
-  run.set_attr("retest_after_last_stage", std::int64_t(meta.criterion.retest));
   run.set_attr("watts_per_weight", meta.watts_per_weight);
   run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
@@ -236,12 +266,17 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
                     const RunState& state) {
   const std::string tmp = path + ".tmp";
-  {
-    const h5::Group f = h5::create_file(tmp);
-    write_contents(f, checkpoint, scene, meta, state);
-    H5Fflush(f.id(), H5F_SCOPE_GLOBAL);
-  }
   std::error_code ec;
+  try {
+    h5::Group f = h5::create_file(tmp);
+    write_contents(f, checkpoint, scene, meta, state);
+    if (H5Fflush(f.id(), H5F_SCOPE_GLOBAL) < 0) f.fail("cannot flush the file to disk (is the disk full?)");
+    f.close();
+  } catch (const std::exception& e) {
+    // The file is closed here (end of the try block): remove the partial one; `path` is untouched.
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(std::string(e.what()) + "; " + path + " was not written (the previous one, if any, is intact)");
+  }
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
@@ -265,7 +300,7 @@ RunFile read_run_file(const std::string& path) {
     const h5::Group sc = f.open_group("scene");
     out.scene = parse_scene(sc.read_string("text"), sc.attr_string("path"));
     const h5::Group run = f.open_group("run");
-    out.meta.method = run.attr_string("method");
+    out.meta.method = run.attr_string("method");  // as run: "uniform" or the criterion's name
     out.meta.watts_per_weight = run.attr_double("watts_per_weight");
     out.meta.reference_noise = run.has_attr("reference_noise") ? run.attr_double("reference_noise") : -1;
     out.meta.criterion.k = run.attr_double("variance_k");
@@ -274,20 +309,7 @@ RunFile read_run_file(const std::string& path) {
     const auto table = run.read<double>("stages", &cols);
     for (std::size_t i = 0; i + 1 < table.size(); i += 2) out.meta.criterion.stages.push_back({std::uint64_t(table[i]), table[i + 1]});
     out.meta.ranks = int(f.open_group("provenance").attr_int("ranks"));
-    RunSettings& s = out.scene.settings;
-    s.seed = std::uint64_t(run.attr_int("seed"));
-    s.photons = std::uint64_t(run.attr_int("photons"));
-    s.epoch_photons = std::uint64_t(run.attr_int("epoch_photons"));
-    s.grid_depth = int(run.attr_int("grid_depth"));
-    s.max_depth = int(run.attr_int("max_depth"));
-    s.min_depth = run.has_attr("min_depth") ? int(run.attr_int("min_depth")) : 0;
-    s.max_nodes = std::uint64_t(run.attr_int("max_nodes"));
-    s.roulette = run.attr_int("roulette") != 0;
-    s.roulette_weight = run.attr_double("roulette_weight");
-    s.absorption = run.attr_string("absorption") == "pattanaik" ? Absorption::pattanaik : Absorption::suppressed;
-    s.max_path_length = int(run.attr_int("max_path_length"));
-    s.confidence = run.attr_double("confidence");
-    s.method = out.meta.method;
+    read_settings(run, out.scene.settings);
 
     RunState& st = out.state;
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));

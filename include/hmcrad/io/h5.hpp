@@ -22,7 +22,13 @@ class Handle {
     return *this;
   }
   hid_t id() const { return id_; }
-  void reset() { if (id_ >= 0 && close_) close_(id_); id_ = -1; }
+  void reset() { close(); }
+  // Closes now and reports HDF5's verdict (a file's close writes what is still buffered).
+  herr_t close() {
+    const herr_t r = id_ >= 0 && close_ ? close_(id_) : 0;
+    id_ = -1;
+    return r;
+  }
 
  private:
   hid_t id_ = -1;
@@ -55,6 +61,8 @@ class Group {
   const std::string& path() const { return path_; }
   const std::string& file() const { return file_; }
   [[noreturn]] void fail(const std::string& what) const;
+  // Closes the file (or group) now; throws when HDF5 could not write what it had buffered.
+  void close();
 
  private:
   Handle h_;
