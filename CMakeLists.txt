@@ -20,6 +20,8 @@ find_package(cereal REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
+find_package(assimp REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 add_compile_options(-Wall -Wextra)
@@ -34,7 +36,8 @@ add_library(hmcrad_core STATIC ${HMCRAD_SOURCES})
 target_include_directories(hmcrad_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR}
                                               ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(hmcrad_core PUBLIC MPI::MPI_CXX embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
-                                         tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG)
+                                         tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG assimp::assimp
+                                         OpenSSL::Crypto)
 configure_file(${PROJECT_SOURCE_DIR}/include/hmcrad/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/hmcrad/version.hpp @ONLY)
 

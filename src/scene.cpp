@@ -18,7 +18,9 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "hmcrad/chart.hpp"
 #include "hmcrad/errors.hpp"
+#include "hmcrad/mesh.hpp"
 
 namespace hmcrad {
 
@@ -68,7 +70,7 @@ void add_box(Scene& scene, const std::string& name, const Vec3& lo, const Vec3& 
 namespace {
 
 // The keys each table accepts; unknown keys are errors (a typo must not silently become a default).
-constexpr std::string_view kTopLevel[] = {"run", "camera", "patch", "box", "light", "sphere"};
+constexpr std::string_view kTopLevel[] = {"run", "camera", "patch", "box", "light", "sphere", "mesh"};
 // clang-format off
 constexpr std::string_view kRunKeys[] = {
     "photons", "seed", "method", "grid_depth", "min_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
@@ -77,6 +79,8 @@ constexpr std::string_view kRunKeys[] = {
 constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "reflectance"};
 constexpr std::string_view kBoxKeys[] = {"name", "min", "max", "reflectance", "omit"};
 constexpr std::string_view kLightKeys[] = {"name", "origin", "edge_u", "edge_v", "power"};
+constexpr std::string_view kMeshKeys[] = {"name",        "file",  "scale",     "rotate",         "translate",
+                                         "reflectance", "materials", "light", "power", "skip_degenerate"};
 constexpr std::string_view kSphereKeys[] = {"name", "centre", "radius", "ior"};
 constexpr std::string_view kCameraKeys[] = {"eye", "look_at", "up", "vfov", "width", "height"};
 constexpr std::string_view kAbsorption[] = {"suppressed", "pattanaik"};
@@ -366,6 +370,116 @@ class Reader {
     return out;
   }
 
+  // A [[mesh]]: the file read and checked (mesh.cpp), placed, merged into charts (chart.cpp), and each
+  // chart made a patch (reflectance from the material or the overrides) or a light (an emissive
+  // material, or the whole mesh with light = true).
+  void mesh(const toml::table& t, Scene& scene) {
+    check_keys(t, kMeshKeys, "[[mesh]]");
+    const toml::node& name_node = require(t, "name", "[[mesh]]");
+    const std::string mesh_name = string(name_node, "name in [[mesh]]");
+    const std::string section = "[[mesh]] '" + mesh_name + "'";
+    const toml::node& file_node = require(t, "file", section);
+    const std::filesystem::path given = string(file_node, "file in " + section);
+    const std::string path =
+        (given.is_absolute() ? given : std::filesystem::path(file_).parent_path() / given).lexically_normal().string();
+    const Placement placement = this->placement(t, section);
+    MeshReadOptions options;
+    if (const toml::node* n = t.get("skip_degenerate")) options.skip_degenerate = boolean(*n, "skip_degenerate in " + section);
+    const bool is_light = t.get("light") && boolean(*t.get("light"), "light in " + section);
+    std::optional<Rgb> power;
+    if (const toml::node* n = t.get("power")) {
+      if (!is_light) fail(n->source(), "power in " + section + ": only a mesh with light = true has a power; add light = true or remove power");
+      power = this->power(*n, "power in " + section);
+    } else if (is_light) {
+      fail(t.get("light")->source(), "light in " + section + ": a light mesh needs power = [r, g, b] (W per channel)");
+    }
+
+    MeshData data = read_mesh_file(path, options);
+    const std::vector<Rgb> rho = mesh_reflectances(t, section, data, is_light);
+    for (MeshTriangle& tri : data.triangles) tri = {placement.apply(tri.a), placement.apply(tri.b), placement.apply(tri.c), tri.material};
+    double total_area = 0;
+    for (const MeshTriangle& tri : data.triangles) total_area += 0.5 * length(cross(tri.b - tri.a, tri.c - tri.a));
+
+    const std::vector<Chart> charts = build_charts(data.triangles);
+    std::size_t triangles_left = 0;
+    for (const Chart& c : charts) triangles_left += c.shape.is_triangle() && c.faces == 1;
+    if (triangles_left)
+      fail(file_node.source(), "file in " + section + ": " + path + ": " + std::to_string(triangles_left) + " of " +
+                                   std::to_string(data.triangles.size()) +
+                                   " triangles do not merge into parallelograms, and triangle elements are not "
+                                   "supported yet; only meshes of flat parallelogram pieces run");
+    for (std::size_t i = 0; i < charts.size(); ++i) {
+      const Chart& c = charts[i];
+      const MeshMaterial& m = data.materials[c.material];
+      const std::string element = mesh_name + "." + std::to_string(i);
+      if (is_light || m.emission.sum() > 0) {
+        const Rgb p = is_light ? *power * (c.shape.area() / total_area) : m.emission * c.shape.area();
+        scene.lights.push_back({element, c.shape, p});
+      } else {
+        scene.patches.push_back({element, c.shape, rho[c.material]});
+      }
+      claim(element, name_node);
+    }
+    for (MeshFileDigest& f : data.files) scene.mesh_files.push_back(std::move(f));
+  }
+
+  Placement placement(const toml::table& t, const std::string& section) const {
+    Placement p;
+    if (const toml::node* n = t.get("scale")) {
+      const std::string what = "scale in " + section;
+      if (n->is_number()) {
+        const double k = finite(*n, what);
+        p.scale = {k, k, k};
+      } else {
+        p.scale = point(*n, what);
+      }
+      for (int axis = 0; axis < 3; ++axis)
+        if (!(p.scale[axis] > 0))
+          fail(n->source(), what + ": must be positive on every axis (a mirror turns faces inside out), got " +
+                                format(p.scale[axis]));
+    }
+    if (const toml::node* n = t.get("rotate")) p.rotation_degrees = point(*n, "rotate in " + section);
+    if (const toml::node* n = t.get("translate")) p.translation = point(*n, "translate in " + section);
+    return p;
+  }
+
+  // Reflectance per material: the [[mesh]]'s `materials` entry for it, else the mesh's `reflectance`,
+  // else the file's colour; a material that ends up with none is an error naming both fixes.
+  std::vector<Rgb> mesh_reflectances(const toml::table& t, const std::string& section, const MeshData& data,
+                                     bool is_light) const {
+    std::vector<std::optional<Rgb>> rho;
+    for (const MeshMaterial& m : data.materials) rho.push_back(m.diffuse);
+    if (const toml::node* n = t.get("reflectance")) {
+      const Rgb all = reflectance(*n, "reflectance in " + section);
+      for (auto& r : rho) r = all;
+    }
+    if (const toml::node* n = t.get("materials")) {
+      const toml::table* table = n->as_table();
+      if (!table)
+        fail(n->source(), "materials in " + section + ": expected a table of material names to reflectances, such as { wood = [0.5, 0.4, 0.3] }, got " + describe(*n));
+      std::vector<std::string> names;
+      for (const MeshMaterial& m : data.materials) names.push_back(m.name);
+      const std::vector<std::string_view> valid(names.begin(), names.end());
+      for (auto&& [key, value] : *table) {
+        const auto it = std::find(names.begin(), names.end(), key.str());
+        if (it == names.end())
+          fail(key.source(), "materials in " + section + ": the mesh file has no material '" + std::string(key.str()) + "'" + suggestion(key.str(), valid));
+        rho[it - names.begin()] = reflectance(value, "materials." + std::string(key.str()) + " in " + section);
+      }
+    }
+    std::vector<bool> used(data.materials.size(), false);
+    for (const MeshTriangle& tri : data.triangles) used[tri.material] = true;
+    std::vector<Rgb> out;
+    for (std::size_t m = 0; m < rho.size(); ++m) {
+      if (!rho[m] && used[m] && !is_light && data.materials[m].emission.sum() <= 0)
+        fail(t.source(), section + ": material '" + data.materials[m].name + "' of " + data.files.front().path +
+                             " has no diffuse colour; give reflectance = [r, g, b] or materials = { \"" +
+                             data.materials[m].name + "\" = [r, g, b] }");
+      out.push_back(rho[m].value_or(Rgb()));
+    }
+    return out;
+  }
+
   Camera camera(const toml::table& t) const {
     check_keys(t, kCameraKeys, "[camera]");
     Camera c;
@@ -497,12 +611,13 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   for (const toml::table* t : reader.tables(root, "patch")) scene.patches.push_back(reader.patch(*t));
   for (const toml::table* t : reader.tables(root, "box")) reader.box(*t, scene);
   for (const toml::table* t : reader.tables(root, "light")) scene.lights.push_back(reader.light(*t));
+  for (const toml::table* t : reader.tables(root, "mesh")) reader.mesh(*t, scene);
   for (const toml::table* t : reader.tables(root, "sphere")) scene.spheres.push_back(reader.sphere(*t));
   if (scene.lights.empty())
     throw InputError(
         located(path, 1, 1, "the scene has no light; add a [[light]] with name, origin, edge_u, edge_v and power"));
   if (scene.patches.empty())
-    throw InputError(located(path, 1, 1, "the scene has no surface to measure; add a [[patch]] or a [[box]]"));
+    throw InputError(located(path, 1, 1, "the scene has no surface to measure; add a [[patch]], a [[box]] or a [[mesh]]"));
   return scene;
 }
 

@@ -430,7 +430,7 @@ TEST(BadInput, NoLight) {
   expect_error_at("", 1, 1, "add a [[light]]");
 }
 
-TEST(BadInput, NoSurface) { expect_error_at(kLight, 1, 1, "add a [[patch]] or a [[box]]"); }
+TEST(BadInput, NoSurface) { expect_error_at(kLight, 1, 1, "add a [[patch]], a [[box]] or a [[mesh]]"); }
 
 TEST(BadInput, SphereNonPositiveRadius) {
   expect_error(kFloor + kLight + "[[sphere]]\nname = \"s\"\ncentre = [0, 0, 0]\nradius = 0\n", "0\n",

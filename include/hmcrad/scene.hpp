@@ -1,5 +1,5 @@
 #pragma once
-// Scene description: diffuse patches (parallelograms; boxes are expanded into patches), one-sided
+// Scene description: diffuse patches (parallelograms; boxes and meshes are expanded into patches), one-sided
 // area lights, smooth dielectric spheres, a camera, and the run settings. Loaded from TOML.
 #include <cstdint>
 #include <optional>
@@ -87,12 +87,21 @@ struct RunSettings {
   std::uint64_t epoch_photons = 0;       // 0 = automatic
 };
 
+// A file a [[mesh]] read (the model and what the importer pulled in: an OBJ's MTL, a glTF's .bin) and
+// its SHA-256: results record them, and a resume refuses a file that has changed since.
+struct MeshFileDigest {
+  std::string path;    // as opened: the scene file's folder joined with the name the scene gives
+  std::string sha256;  // 64 lower-case hex digits
+  bool operator==(const MeshFileDigest&) const = default;
+};
+
 struct Scene {
   std::string path;  // the file it came from ("" when built in code)
   std::string text;  // the file's text, stored in results
   std::vector<Patch> patches;
   std::vector<Light> lights;
   std::vector<Sphere> spheres;
+  std::vector<MeshFileDigest> mesh_files;  // every file the [[mesh]] entries read, in file order
   std::optional<Camera> camera;
   RunSettings settings;
 

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <stdexcept>
 
 #include "hmcrad/errors.hpp"
@@ -165,6 +166,34 @@ void write_stages(const h5::Group& g, const std::vector<Stage>& stages) {
   g.write("stages", table, 2);
 }
 
+// The files the scene's meshes read, one "SHA256  PATH" line each (the format sha256sum -c checks).
+std::string mesh_manifest(const Scene& scene) {
+  std::string out;
+  for (const MeshFileDigest& f : scene.mesh_files) out += f.sha256 + "  " + f.path + "\n";
+  return out;
+}
+
+// The scene was re-read from its text, meshes from their files as they are now: each must be the file
+// the run read, or the forest would be of other surfaces.
+void check_mesh_files(const std::string& path, const std::string& recorded, const Scene& now) {
+  std::istringstream lines(recorded);
+  std::string line;
+  std::size_t i = 0;
+  for (; std::getline(lines, line); ++i) {
+    const std::string sha = line.substr(0, 64), file = line.size() > 66 ? line.substr(66) : "";
+    if (i >= now.mesh_files.size() || now.mesh_files[i].path != file)
+      throw InputError(path + ": the scene's meshes now read other files than the run did (" + file +
+                       "); restore the scene and mesh files the run used");
+    if (now.mesh_files[i].sha256 != sha)
+      throw InputError(path + ": mesh file " + file + " has changed since this file was written (SHA-256 " +
+                       sha.substr(0, 12) + "..., now " + now.mesh_files[i].sha256.substr(0, 12) +
+                       "...); restore the file the run used");
+  }
+  if (i != now.mesh_files.size())
+    throw InputError(path + ": the scene's meshes now read more files than the run did (" + now.mesh_files[i].path +
+                     "); restore the scene and mesh files the run used");
+}
+
 void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, const RunMeta& meta,
                     const RunState& state) {
   f.set_attr("filetype", std::string(checkpoint ? kCheckpointFileType : kResultFileType));
@@ -173,6 +202,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   const h5::Group sc = f.create_group("scene");
   sc.write_string("text", scene.text);
   sc.set_attr("path", scene.path);
+  if (!scene.mesh_files.empty()) sc.write_string("mesh_files", mesh_manifest(scene));
 
   const RunSettings& s = scene.settings;
   const h5::Group run = f.create_group("run");
@@ -264,6 +294,7 @@ RunFile read_run_file(const std::string& path) {
                        std::to_string(kFormatVersion) + "; use the hmcrad that wrote it");
     const h5::Group sc = f.open_group("scene");
     out.scene = parse_scene(sc.read_string("text"), sc.attr_string("path"));
+    check_mesh_files(path, sc.exists("mesh_files") ? sc.read_string("mesh_files") : "", out.scene);
     const h5::Group run = f.open_group("run");
     out.meta.method = run.attr_string("method");
     out.meta.watts_per_weight = run.attr_double("watts_per_weight");
