@@ -4,7 +4,7 @@
 set -euo pipefail
 packages=(cmake ninja-build g++ pkg-config libembree-dev libopenmpi-dev openmpi-bin libhdf5-dev hdf5-tools
           libopenexr-dev libcereal-dev libgtest-dev librandom123-dev libtomlplusplus-dev libcli11-dev libpng-dev
-          python3-matplotlib python3-h5py python3-numpy)
+          python3-matplotlib python3-h5py python3-numpy python3-pytest)
 if [[ "${1:-}" == "--test" ]]; then packages+=(slurm-wlm munge); fi
 
 missing=()

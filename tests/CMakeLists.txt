@@ -21,3 +21,10 @@ foreach(script ${HMCRAD_E2E})
   add_test(NAME e2e.${name} COMMAND bash ${script} $<TARGET_FILE:hmcrad> ${PROJECT_SOURCE_DIR})
   set_tests_properties(e2e.${name} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 endforeach()
+
+# The Python package's tests (python/tests), with Debian's python3 (numpy, h5py, pytest); tests that
+# need result files make them with the built program.
+add_test(NAME python.pytest
+         COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+set_tests_properties(python.pytest PROPERTIES TIMEOUT 600
+                     ENVIRONMENT "HMCRAD_BINARY=$<TARGET_FILE:hmcrad>;HMCRAD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,5 @@
+"""The study's progress lines."""
+
+
+def log(*a):
+    print("study:", *a, flush=True)
