@@ -9,9 +9,12 @@
 #include <string>
 
 // Geometry choices (measured on this machine, see bench_throughput and /work/shared/MEASURED.md):
-// - Patches and lights are RTC_GEOMETRY_TYPE_QUAD meshes, one mesh per kind, primID = index into the
-//   scene's vector. Quads beat triangle pairs by ~1.5x in Embree 3 and their hit (u, v) is the patch's
-//   own (s, t), so no barycentric conversion is needed.
+// - Parallelogram patches and lights are RTC_GEOMETRY_TYPE_QUAD meshes, one mesh per kind. Quads beat
+//   triangle pairs by ~1.5x in Embree 3 and their hit (u, v) is the patch's own (s, t), so no
+//   barycentric conversion is needed. Triangle patches and lights are RTC_GEOMETRY_TYPE_TRIANGLE meshes
+//   with vertices (origin, origin + edge_u, origin + edge_v), whose barycentric hit (u, v) is again the
+//   triangle's (s, t). A mesh's primID is the index into the scene's vector when the kind has only one
+//   shape (no lookup on the hot path), else it goes through the mesh's index table.
 // - Spheres are analytic and exact (no tessellation facets in the caustic). By default they are solved
 //   in double outside Embree, before it, and the Embree ray's tfar is clipped at the sphere: on scene1
 //   that traced 8.1 Mrays/s against 7.0 for the same sphere as Embree user geometry (whose callback is
@@ -114,8 +117,6 @@ double scene_extent(const Scene& scene) {
   return e;
 }
 
-double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
-
 }  // namespace
 
 void enable_ftz_daz() {
@@ -123,31 +124,48 @@ void enable_ftz_daz() {
   _mm_setcsr(_mm_getcsr() | 0x8040u);
 }
 
-void Geometry::add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind kind) {
-  if (shapes.empty()) return;
-  RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_QUAD);
+void Geometry::add_shapes(const std::vector<Parallelogram>& all, SurfaceKind kind, ShapeKind shape) {
+  std::vector<int> index;  // scene index of each primitive
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (all[i].kind == shape) index.push_back(static_cast<int>(i));
+  if (index.empty()) return;
+  const bool quads = shape == ShapeKind::parallelogram;
+  const unsigned corners = quads ? 4 : 3;
+  RTCGeometry g = rtcNewGeometry(device_, quads ? RTC_GEOMETRY_TYPE_QUAD : RTC_GEOMETRY_TYPE_TRIANGLE);
   auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                        3 * sizeof(float), 4 * shapes.size()));
-  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT4,
-                                                             4 * sizeof(unsigned), shapes.size()));
-  for (std::size_t i = 0; i < shapes.size(); ++i) {
-    const Parallelogram& q = shapes[i];
-    // p0 = origin, p1 = origin + u, p2 = origin + u + v, p3 = origin + v: Embree's (u, v) run along
-    // p1 - p0 and p3 - p0, i.e. they are the patch's (s, t).
-    const Vec3 p[4] = {q.origin, q.origin + q.edge_u, q.origin + q.edge_u + q.edge_v, q.origin + q.edge_v};
-    for (int k = 0; k < 4; ++k) {
-      v[12 * i + 3 * k + 0] = static_cast<float>(p[k].x);
-      v[12 * i + 3 * k + 1] = static_cast<float>(p[k].y);
-      v[12 * i + 3 * k + 2] = static_cast<float>(p[k].z);
-      idx[4 * i + k] = static_cast<unsigned>(4 * i + k);
+                                                        3 * sizeof(float), corners * index.size()));
+  auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0,
+                                                             quads ? RTC_FORMAT_UINT4 : RTC_FORMAT_UINT3,
+                                                             corners * sizeof(unsigned), index.size()));
+  for (std::size_t i = 0; i < index.size(); ++i) {
+    const Parallelogram& q = all[std::size_t(index[i])];
+    // Quads: p0 = origin, p1 = origin + u, p2 = origin + u + v, p3 = origin + v: Embree's (u, v) run
+    // along p1 - p0 and p3 - p0, i.e. they are the patch's (s, t). Triangles: p0 = origin,
+    // p1 = origin + u, p2 = origin + v: Embree's barycentric (u, v) are the weights of p1 and p2, (s, t).
+    const Vec3 p[4] = {q.origin, q.origin + q.edge_u, quads ? q.origin + q.edge_u + q.edge_v : q.origin + q.edge_v,
+                       q.origin + q.edge_v};
+    for (unsigned k = 0; k < corners; ++k) {
+      v[3 * (corners * i + k) + 0] = static_cast<float>(p[k].x);
+      v[3 * (corners * i + k) + 1] = static_cast<float>(p[k].y);
+      v[3 * (corners * i + k) + 2] = static_cast<float>(p[k].z);
+      idx[corners * i + k] = static_cast<unsigned>(corners * i + k);
     }
   }
   rtcSetGeometryMask(g, 0xFFFFFFFFu);
   rtcCommitGeometry(g);
   const unsigned id = rtcAttachGeometry(scene_, g);
   rtcReleaseGeometry(g);
-  if (kind_of_geom_.size() <= id) kind_of_geom_.resize(id + 1, SurfaceKind::none);
+  if (kind_of_geom_.size() <= id) {
+    kind_of_geom_.resize(id + 1, SurfaceKind::none);
+    index_of_geom_.resize(id + 1);
+    index_table_.resize(id + 1, nullptr);
+  }
   kind_of_geom_[id] = kind;
+  // Identity (every shape of the kind is in this mesh, in order): primID is the index, no table.
+  if (index.size() != all.size()) {
+    index_of_geom_[id] = std::move(index);
+    index_table_[id] = index_of_geom_[id].data();
+  }
 }
 
 void Geometry::add_spheres() {
@@ -163,7 +181,11 @@ void Geometry::add_spheres() {
   rtcCommitGeometry(g);
   const unsigned id = rtcAttachGeometry(scene_, g);
   rtcReleaseGeometry(g);
-  if (kind_of_geom_.size() <= id) kind_of_geom_.resize(id + 1, SurfaceKind::none);
+  if (kind_of_geom_.size() <= id) {
+    kind_of_geom_.resize(id + 1, SurfaceKind::none);
+    index_of_geom_.resize(id + 1);
+    index_table_.resize(id + 1, nullptr);
+  }
   kind_of_geom_[id] = SurfaceKind::sphere;
 }
 
@@ -183,13 +205,15 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
     shapes.push_back(p.shape);
     lookup_->patch_normal.push_back(p.shape.normal());
   }
-  add_quads(shapes, SurfaceKind::patch);
+  add_shapes(shapes, SurfaceKind::patch, ShapeKind::parallelogram);
+  add_shapes(shapes, SurfaceKind::patch, ShapeKind::triangle);
   shapes.clear();
   for (const Light& l : scene.lights) {
     shapes.push_back(l.shape);
     lookup_->light_normal.push_back(l.shape.normal());
   }
-  add_quads(shapes, SurfaceKind::light);
+  add_shapes(shapes, SurfaceKind::light, ShapeKind::parallelogram);
+  add_shapes(shapes, SurfaceKind::light, ShapeKind::triangle);
   add_spheres();
   if (sphere_mode_ == SphereMode::analytic && !scene.spheres.empty()) {
     analytic_spheres_ = scene.spheres.data();
@@ -242,7 +266,7 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
 
   if (rh.hit.geomID != kInvalid) {
     result.kind = kind_of_geom_[rh.hit.geomID];
-    result.index = static_cast<int>(rh.hit.primID);
+    result.index = scene_index(rh.hit.geomID, rh.hit.primID);
     result.distance = rh.ray.tfar;
   }
   switch (result.kind) {
@@ -252,8 +276,9 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
       const Parallelogram& q = is_patch ? source_.patches[result.index].shape : source_.lights[result.index].shape;
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
-      result.s = clamp01(rh.hit.u);
-      result.t = clamp01(rh.hit.v);
+      result.s = rh.hit.u;
+      result.t = rh.hit.v;
+      q.clamp(result.s, result.t);
       result.point = q.point(result.s, result.t);
       result.normal = is_patch ? lookup_->patch_normal[result.index] : lookup_->light_normal[result.index];
       break;

@@ -45,7 +45,12 @@ std::optional<PatchPoint> find_patch(const Scene& scene, const Vec3& point) {
     // The edge tolerance in parameter units is the metric tolerance over the edge's length.
     const double es = kProbeTolerance / length(q.edge_u), et = kProbeTolerance / length(q.edge_v);
     if (!(s >= -es && s <= 1 + es && t >= -et && t <= 1 + et)) continue;
-    const PatchPoint candidate{p, std::clamp(s, 0.0, 1.0), std::clamp(t, 0.0, 1.0), distance};
+    if (q.is_triangle()) {
+      // The third edge s + t = 1: a point a distance d beyond it has s + t - 1 <= d / |edge_u| + d / |edge_v|.
+      if (!(s + t <= 1 + es + et)) continue;
+    }
+    q.clamp(s, t);
+    const PatchPoint candidate{p, s, t, distance};
     if (!best || better(candidate, *best)) best = candidate;
   }
   return best;

@@ -16,16 +16,18 @@ void check_depth(int depth, const char* what) {
                                 std::to_string(kMaxTreeDepth) + "]");
 }
 
-Node make_root(int patch) {
+Node make_root(int patch, Cell cell) {
   Node root;
   root.patch = patch;
   root.role = Role::current;
+  root.cell = cell;
   return root;
 }
 
-double clamp_unit(double x) {
-  if (!(x >= 0.0)) return 0.0;  // also NaN
-  return x > 1.0 ? 1.0 : x;
+void check_roots(const std::vector<Cell>& roots) {
+  for (Cell c : roots)
+    if (c != Cell::square && c != Cell::triangle)
+      throw std::invalid_argument("a root is a square or an unflipped triangle");
 }
 
 }  // namespace
@@ -39,8 +41,10 @@ NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) 
     child.patch = p.patch;
     child.depth = static_cast<std::uint8_t>(p.depth + 1);
     child.role = role;
-    child.ix = 2 * p.ix + std::uint32_t(c & 1);
-    child.iy = 2 * p.iy + std::uint32_t(c >> 1);
+    const ChildCell cc = child_cell(p.cell, p.ix, p.iy, c);
+    child.cell = cc.cell;
+    child.ix = cc.ix;
+    child.iy = cc.iy;
     child.start_photon = photon_now;
     nodes_.push_back(child);
   }
@@ -50,31 +54,43 @@ NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) 
 }
 
 Forest Forest::adaptive(int patch_count, int max_depth, int min_depth) {
-  check_depth(max_depth, "max_depth");
   if (patch_count < 0) throw std::invalid_argument("negative patch count");
+  return adaptive(std::vector<Cell>(std::size_t(patch_count), Cell::square), max_depth,
+                  std::vector<int>(std::size_t(patch_count), min_depth));
+}
+
+Forest Forest::adaptive(const std::vector<Cell>& roots, int max_depth, const std::vector<int>& start_depth) {
+  check_depth(max_depth, "max_depth");
+  check_roots(roots);
+  if (start_depth.size() != roots.size()) throw std::invalid_argument("one start depth per patch is needed");
+  const int patch_count = static_cast<int>(roots.size());
   Forest f;
   f.max_depth_ = max_depth;
   f.nodes_.reserve(std::size_t(patch_count) * 5);
   for (int p = 0; p < patch_count; ++p) {
     const NodeId root = static_cast<NodeId>(f.nodes_.size());
-    f.nodes_.push_back(make_root(p));
+    f.nodes_.push_back(make_root(p, roots[std::size_t(p)]));
     f.roots_.push_back(root);
     if (max_depth > 0) f.add_children(root, Role::preview, 0);
   }
-  // Start below the root where asked: every current node is split, level by level, before photon 0.
-  for (int level = 0; level < std::min(min_depth, max_depth); ++level)
-    for (NodeId id : f.current_nodes()) f.split(id, 0);
+  // Start below the root where asked: current nodes above their patch's start depth are split, level
+  // by level, before photon 0 (the same order on every rank, so ids agree).
+  const int deepest = start_depth.empty() ? 0 : *std::max_element(start_depth.begin(), start_depth.end());
+  for (int level = 0; level < std::min(deepest, max_depth); ++level)
+    for (NodeId id : f.current_nodes())
+      if (f.nodes_[id].depth < start_depth[std::size_t(f.nodes_[id].patch)]) f.split(id, 0);
   return f;
 }
 
-Forest Forest::uniform(int patch_count, int depth) {
+Forest Forest::uniform(const std::vector<Cell>& roots, int depth) {
   check_depth(depth, "grid depth");
-  if (patch_count < 0) throw std::invalid_argument("negative patch count");
+  check_roots(roots);
+  const int patch_count = static_cast<int>(roots.size());
   Forest f;
   f.max_depth_ = depth;
   for (int p = 0; p < patch_count; ++p) {
     const NodeId root = static_cast<NodeId>(f.nodes_.size());
-    f.nodes_.push_back(make_root(p));
+    f.nodes_.push_back(make_root(p, roots[std::size_t(p)]));
     f.roots_.push_back(root);
     // Breadth first: the ids of a patch's nodes are ordered by depth.
     for (NodeId id = root; id < static_cast<NodeId>(f.nodes_.size()); ++id) {
@@ -86,21 +102,18 @@ Forest Forest::uniform(int patch_count, int depth) {
   return f;
 }
 
-// Child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
+// Square roots: child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
 // midline goes high, so s == 1 ends in the last cell. Computed by bits: with S = floor(s 2^30) (s == 1
 // taken as 2^30 - 1), a node at depth d that contains s has ix = S >> (30 - d), and s is on the high
 // side of its s-midline exactly when bit 29 - d of S is set (s >= (2 ix + 1) / 2^(d+1) <=>
 // floor(s 2^(d+1)) = 2 ix + 1; scaling by a power of two is exact). Before, the comparisons with
 // s_mid = (2 ix + 1) / 2^(d+1) put two divisions per level on the descent's dependency chain; the
-// nodes found are the same (docs/performance.md).
+// nodes found are the same (docs/performance.md). Triangle roots: see descend() in the header.
 NodeId Forest::locate(int patch, double s, double t) const {
-  constexpr std::uint32_t kTop = (1u << kMaxTreeDepth) - 1;
-  const std::uint32_t S = std::min(static_cast<std::uint32_t>(clamp_unit(s) * 0x1p30), kTop);
-  const std::uint32_t T = std::min(static_cast<std::uint32_t>(clamp_unit(t) * 0x1p30), kTop);
-  NodeId id = roots_.at(patch);
-  for (int bit = kMaxTreeDepth - 1; nodes_[id].has_children(); --bit)
-    id = nodes_[id].first_child + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
-  return id;
+  const NodeId root = roots_.at(patch);
+  return descend(
+      root, nodes_[root].cell, s, t, [this](NodeId id) { return nodes_[id].first_child != kNoNode; },
+      [this](NodeId id, int c) { return nodes_[id].first_child + NodeId(c); });
 }
 
 void Forest::add(NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq) {
@@ -161,17 +174,30 @@ namespace {
 }
 
 bool valid_role(Role r) { return r == Role::interior || r == Role::current || r == Role::preview; }
+bool valid_cell(Cell c) { return c == Cell::square || c == Cell::triangle || c == Cell::triangle_flipped; }
+
+// The cell lies inside its patch: the square's indices below 2^depth; a triangle cell's bounding square on
+// or below the root triangle's diagonal (ix + iy <= 2^depth - 1, flipped: - 2).
+bool cell_in_range(const Node& n) {
+  const std::uint64_t side = std::uint64_t(1) << n.depth, i = n.ix, j = n.iy;
+  switch (n.cell) {
+    case Cell::square: return i < side && j < side;
+    case Cell::triangle: return i + j + 1 <= side;
+    case Cell::triangle_flipped: return i + j + 2 <= side;
+  }
+  return false;
+}
 
 // One node on its own: fields in range.
 void check_fields(const std::vector<Node>& nodes, NodeId id, int patch_count, int max_depth) {
   const Node& n = nodes[id];
   const auto count = static_cast<NodeId>(nodes.size());
   if (!valid_role(n.role)) corrupt(id, "invalid role " + std::to_string(int(n.role)));
+  if (!valid_cell(n.cell)) corrupt(id, "invalid cell " + std::to_string(int(n.cell)));
   if (n.patch < 0 || n.patch >= patch_count)
     corrupt(id, "patch " + std::to_string(n.patch) + " out of range");
   if (n.depth > max_depth) corrupt(id, "depth " + std::to_string(n.depth) + " exceeds the limit");
-  if (n.ix >= (1u << n.depth) || n.iy >= (1u << n.depth))
-    corrupt(id, "cell index out of range for its depth");
+  if (!cell_in_range(n)) corrupt(id, "cell index out of range for its depth");
   if (n.parent != kNoNode && (n.parent < 0 || n.parent >= count)) corrupt(id, "parent id out of range");
   if (n.has_children() && (n.first_child <= id || n.first_child > count - 4))
     corrupt(id, "first_child " + std::to_string(n.first_child) + " out of range");
@@ -197,8 +223,8 @@ void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
     const Node& ch = nodes[cid];
     const std::string which = "child " + std::to_string(c) + " (node " + std::to_string(cid) + ")";
     if (ch.parent != id) corrupt(id, which + " names parent " + std::to_string(ch.parent));
-    if (ch.depth != n.depth + 1 || ch.patch != n.patch || ch.ix != 2 * n.ix + std::uint32_t(c & 1) ||
-        ch.iy != 2 * n.iy + std::uint32_t(c >> 1))
+    const ChildCell want = child_cell(n.cell, n.ix, n.iy, c);
+    if (ch.depth != n.depth + 1 || ch.patch != n.patch || ch.cell != want.cell || ch.ix != want.ix || ch.iy != want.iy)
       corrupt(id, which + " is not the matching quadrant");
     if (ch.start_photon != nodes[n.first_child].start_photon || ch.start_photon < n.start_photon)
       corrupt(id, which + " has an inconsistent start_photon");
@@ -229,6 +255,7 @@ Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_dept
     const Node& n = nodes[id];
     if (n.parent == kNoNode) {
       if (n.depth != 0 || n.role == Role::preview) corrupt(id, "a root must be depth 0 and not a preview");
+      if (n.cell == Cell::triangle_flipped) corrupt(id, "a root cannot be a flipped triangle");
       if (f.roots_[n.patch] != kNoNode) corrupt(id, "second root for patch " + std::to_string(n.patch));
       f.roots_[n.patch] = id;
     } else {

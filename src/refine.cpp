@@ -235,4 +235,17 @@ std::vector<NodeId> decide_splits(Forest& forest, const Criterion& criterion, st
   return out;
 }
 
+std::vector<int> start_depths(const std::vector<double>& patch_areas, int min_depth) {
+  double largest = 0;
+  for (double a : patch_areas) largest = std::max(largest, a);
+  std::vector<int> out;
+  out.reserve(patch_areas.size());
+  for (double a : patch_areas) {
+    // Cells of area a / 4^d against largest / 4^min_depth: d = min_depth - log4(largest / a), rounded.
+    const double levels = a > 0 && largest > 0 ? std::log(largest / a) / std::log(4.0) : 0.0;
+    out.push_back(std::clamp(static_cast<int>(std::lround(min_depth - levels)), 0, std::max(0, min_depth)));
+  }
+  return out;
+}
+
 }  // namespace hmcrad

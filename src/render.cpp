@@ -202,7 +202,20 @@ double RadiosityIntegrator::mesh_coverage(const SurfaceHit& hit, const Ray& ray)
     const double d = std::min(x - lo, lo + size_ - x);
     return grad > 0 ? d / grad : 1e300;
   };
-  const double d = std::min(pixels_to_edge(hit.s, s0, size, grad_s), pixels_to_edge(hit.t, t0, size, grad_t));
+  double d;
+  if (leaf.cell == Cell::square) {
+    d = std::min(pixels_to_edge(hit.s, s0, size, grad_s), pixels_to_edge(hit.t, t0, size, grad_t));
+  } else {
+    // A triangle leaf: its two legs are an s-line and a t-line of its square, its third edge an
+    // s + t line; the leaf's own coordinates (a, b) measure the distances to them.
+    Node cell;
+    cell.depth = leaf.depth, cell.ix = leaf.ix, cell.iy = leaf.iy, cell.cell = leaf.cell;
+    double a, b;
+    cell.local(hit.s, hit.t, a, b);
+    const double grad_st = std::hypot(dot(px, du + dv), dot(py, du + dv));
+    auto pixels = [](double distance, double grad) { return grad > 0 ? distance / grad : 1e300; };
+    d = std::min({pixels(a * size, grad_s), pixels(b * size, grad_t), pixels((1 - a - b) * size, grad_st)});
+  }
   return d < kEdgeHalfWidth ? 1.0 : 0.0;
 }
 

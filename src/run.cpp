@@ -309,9 +309,15 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     }
     if (agree_on_error(comm, comm.is_root() ? error : "")) return kExitInputError;
   } else {
-    const int patches = int(scene.patches.size());
-    loop.state.forest = loop.uniform ? Forest::uniform(patches, scene.settings.grid_depth)
-                                     : Forest::adaptive(patches, scene.settings.max_depth, scene.settings.min_depth);
+    std::vector<Cell> roots;
+    std::vector<double> areas;
+    for (const Patch& p : scene.patches) {
+      roots.push_back(p.shape.is_triangle() ? Cell::triangle : Cell::square);
+      areas.push_back(p.shape.area());
+    }
+    loop.state.forest = loop.uniform ? Forest::uniform(roots, scene.settings.grid_depth)
+                                     : Forest::adaptive(roots, scene.settings.max_depth,
+                                                        start_depths(areas, scene.settings.min_depth));
   }
   return loop.execute();
 }

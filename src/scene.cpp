@@ -74,9 +74,10 @@ constexpr std::string_view kRunKeys[] = {
     "photons", "seed", "method", "grid_depth", "min_depth", "max_depth", "max_nodes", "roulette_weight", "roulette",
     "absorption", "max_path_length", "stages", "confidence", "retest_after_last_stage", "epoch_photons"};
 // clang-format on
-constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "reflectance"};
+constexpr std::string_view kPatchKeys[] = {"name", "origin", "edge_u", "edge_v", "shape", "reflectance"};
 constexpr std::string_view kBoxKeys[] = {"name", "min", "max", "reflectance", "omit"};
-constexpr std::string_view kLightKeys[] = {"name", "origin", "edge_u", "edge_v", "power"};
+constexpr std::string_view kLightKeys[] = {"name", "origin", "edge_u", "edge_v", "shape", "power"};
+constexpr std::string_view kShapes[] = {"parallelogram", "triangle"};
 constexpr std::string_view kSphereKeys[] = {"name", "centre", "radius", "ior"};
 constexpr std::string_view kCameraKeys[] = {"eye", "look_at", "up", "vfov", "width", "height"};
 constexpr std::string_view kAbsorption[] = {"suppressed", "pattanaik"};
@@ -285,7 +286,8 @@ class Reader {
     const toml::node& u_node = require(t, "edge_u", section);
     const toml::node& v_node = require(t, "edge_v", section);
     const Parallelogram p{point(require(t, "origin", section), "origin in " + section),
-                          point(u_node, "edge_u in " + section), point(v_node, "edge_v in " + section)};
+                          point(u_node, "edge_u in " + section), point(v_node, "edge_v in " + section),
+                          shape_kind(t, section)};
     const double lu = length(p.edge_u), lv = length(p.edge_v);
     if (lu == 0) fail(u_node.source(), "edge_u in " + section + ": has zero length, so the area is 0");
     if (lv == 0) fail(v_node.source(), "edge_v in " + section + ": has zero length, so the area is 0");
@@ -293,6 +295,16 @@ class Reader {
       fail(v_node.source(),
            "edge_v in " + section + ": is parallel to edge_u, so the area is 0; give two non-parallel edges");
     return p;
+  }
+
+  // shape = "parallelogram" (the default) or "triangle" (corners origin, origin + edge_u, origin + edge_v).
+  ShapeKind shape_kind(const toml::table& t, const std::string& section) const {
+    const toml::node* n = t.get("shape");
+    if (!n) return ShapeKind::parallelogram;
+    const std::string name = string(*n, "shape in " + section);
+    if (name == "parallelogram") return ShapeKind::parallelogram;
+    if (name == "triangle") return ShapeKind::triangle;
+    fail(n->source(), "shape in " + section + ": unknown shape '" + name + "'" + suggestion(name, kShapes));
   }
 
   Patch patch(const toml::table& t) {

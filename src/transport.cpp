@@ -151,8 +151,6 @@ __attribute__((target("avx2"))) void StreamRng::philox_avx2(std::uint32_t block,
 
 namespace {
 
-double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
-
 // Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
 // lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
 // square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
@@ -297,7 +295,10 @@ void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) cons
   const std::size_t light = std::min<std::size_t>(
       std::upper_bound(light_cdf_.begin(), light_cdf_.end(), u_light) - light_cdf_.begin(), light_cdf_.size() - 1);
   const Parallelogram& emitter = scene_.lights[light].shape;
-  const double s0 = rng.uniform(), t0 = rng.uniform();
+  double s0 = rng.uniform(), t0 = rng.uniform();
+  // A triangle light: the square's upper-right half folded onto the lower-left one (s + t > 1 ->
+  // (1 - s, 1 - t)) is uniform over the triangle, from the same two numbers.
+  if (emitter.is_triangle() && s0 + t0 > 1.0) s0 = 1.0 - s0, t0 = 1.0 - t0;
   const Vec3 n_light = light_frame_[light].n;
   Vec3 dir = sample_cosine(light_frame_[light], rng);
   Vec3 origin = emitter.point(s0, t0) + n_light * offset;
@@ -319,7 +320,8 @@ void Tracer::trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) cons
       }
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
-      const double s = clamp01(hit.u), t = clamp01(hit.v);
+      double s = hit.u, t = hit.v;
+      patch.shape.clamp(s, t);
       hits.add(Hit{hit.index, s, t, w});
       ++stats.diffuse_hits;
       if (settings.absorption == Absorption::pattanaik) {

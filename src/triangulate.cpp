@@ -50,8 +50,17 @@ double orient(double ax, double ay, double bx, double by, double cx, double cy) 
 }  // namespace
 
 PatchTriangulation::PatchTriangulation(std::vector<Leaf> leaves) : leaves_(std::move(leaves)) {
-  build_tree();
-  build_triangles();
+  if (leaves_.empty()) throw std::invalid_argument("triangulation: need between 1 and 2^31 - 1 leaves");
+  triangle_ = leaves_[0].cell != Cell::square;
+  for (std::size_t i = 0; i < leaves_.size(); ++i)
+    if ((leaves_[i].cell != Cell::square) != triangle_) bad_leaf(i, "squares and triangles in one patch");
+  if (triangle_) {
+    build_triangle_tree();
+    build_triangle_fans();
+  } else {
+    build_tree();
+    build_triangles();
+  }
   build_stars();
 }
 
@@ -101,7 +110,12 @@ std::uint32_t PatchTriangulation::locate_fixed(std::uint64_t x, std::uint64_t y)
 }
 
 std::uint32_t PatchTriangulation::locate_leaf(double s, double t) const {
-  return locate_fixed(to_fixed(s), to_fixed(t));
+  if (!triangle_) return locate_fixed(to_fixed(s), to_fixed(t));
+  // The forest's triangle descent (descend() in quadtree.hpp), over this patch's lookup tree.
+  const Slot leaf = descend(
+      root_, Cell::triangle, s, t, [](Slot slot) { return slot >= 0; },
+      [this](Slot slot, int c) { return tree_[std::size_t(slot)][std::size_t(c)]; });
+  return std::uint32_t(~leaf);
 }
 
 // Triangles come from the points where leaf corners meet (the faces of the dual of the leaf
@@ -285,8 +299,14 @@ TriangleLocation PatchTriangulation::locate(double s, double t) const {
   s = clamp01(s);
   t = clamp01(t);
   const std::uint32_t leaf = locate_leaf(s, t);
-  const TriVertex& c = vertices_[leaf];
   const std::size_t b = star_begin_[leaf], e = star_begin_[leaf + 1];
+  if (triangle_) {
+    // A fan is the leaf's own few triangles (three plus one per hanging corner): try them all, with
+    // the point moved onto the patch as the forest's descent does.
+    t = std::min(t, 1.0 - s);
+    return best_in_star(leaf, s, t, b, e - b);
+  }
+  const TriVertex& c = vertices_[leaf];
   // The wedge starting last at or before the point's angle; a wedge starting before -pi wraps round.
   const double angle = std::atan2(t - c.t, s - c.s);
   std::size_t k = std::size_t(std::upper_bound(star_angle_.begin() + b, star_angle_.begin() + e, angle) -
@@ -308,6 +328,209 @@ Rgb PatchTriangulation::interpolate(double s, double t) const {
          vertices_[v[2]].value * at.bary[2];
 }
 
+// ---- triangle patches ----------------------------------------------------------------------------
+
+namespace {
+
+// The child index c of a triangle cell within its parent, and the parent's cell (the inverse of
+// child_cell): a triangle child at an odd-odd square is its flipped parent's middle (3), any other at
+// its triangle parent's corner (ix & 1) + 2 (iy & 1); a flipped child at an even-even square is its
+// triangle parent's middle, any other at its flipped parent's corner (1 - ix & 1) + 2 (1 - iy & 1).
+int triangle_child_index(Cell cell, std::uint32_t ix, std::uint32_t iy) {
+  const int hs = int(ix & 1u), ht = int(iy & 1u);
+  if (cell == Cell::triangle) return hs && ht ? 3 : hs + 2 * ht;
+  return !hs && !ht ? 3 : (1 - hs) + 2 * (1 - ht);
+}
+Cell triangle_parent_cell(Cell cell, std::uint32_t ix, std::uint32_t iy) {
+  const bool odd = (ix & 1u) && (iy & 1u), even = !(ix & 1u) && !(iy & 1u);
+  if (cell == Cell::triangle) return odd ? Cell::triangle_flipped : Cell::triangle;
+  return even ? Cell::triangle : Cell::triangle_flipped;
+}
+
+// A leaf's corners on the 2^max_depth grid, in (origin, edge_u corner, edge_v corner) order, which is
+// counter-clockwise in (s, t) for both orientations.
+std::array<std::array<std::uint64_t, 2>, 3> triangle_corners(const Leaf& l, int max_depth) {
+  const int shift = max_depth - l.depth;
+  const std::uint64_t x = std::uint64_t(l.ix) << shift, y = std::uint64_t(l.iy) << shift,
+                      n = std::uint64_t(1) << shift;
+  if (l.cell == Cell::triangle) return {{{x, y}, {x + n, y}, {x, y + n}}};
+  return {{{x + n, y + n}, {x, y + n}, {x + n, y}}};
+}
+
+bool triangle_in_patch(const Leaf& l) {
+  const std::uint64_t side = std::uint64_t(1) << l.depth, i = l.ix, j = l.iy;
+  return l.cell == Cell::triangle ? i + j + 1 <= side : (l.cell == Cell::triangle_flipped && i + j + 2 <= side);
+}
+
+}  // namespace
+
+// As build_tree, with each leaf's path from the root found bottom-up by triangle_child_index.
+void PatchTriangulation::build_triangle_tree() {
+  if (leaves_.size() >= std::size_t(INT32_MAX)) throw std::invalid_argument("triangulation: need between 1 and 2^31 - 1 leaves");
+  tree_.clear();
+  root_ = kEmpty;
+  max_depth_ = 0;
+  std::vector<int> path;
+  for (std::size_t i = 0; i < leaves_.size(); ++i) {
+    const Leaf& leaf = leaves_[i];
+    if (leaf.depth > kMaxTreeDepth) bad_leaf(i, "depth " + std::to_string(leaf.depth) + " too deep");
+    if (!triangle_in_patch(leaf)) bad_leaf(i, "index outside the triangle");
+    max_depth_ = std::max(max_depth_, int(leaf.depth));
+    path.clear();
+    Cell cell = leaf.cell;
+    std::uint32_t ix = leaf.ix, iy = leaf.iy;
+    for (int d = leaf.depth; d > 0; --d) {
+      path.push_back(triangle_child_index(cell, ix, iy));
+      cell = triangle_parent_cell(cell, ix, iy);
+      ix >>= 1, iy >>= 1;
+    }
+    if (cell != Cell::triangle) bad_leaf(i, "its root would be a flipped triangle");
+    std::int32_t node = -1;
+    int child = 0;
+    auto slot = [&]() -> Slot& { return node < 0 ? root_ : tree_[node][child]; };
+    for (auto c = path.rbegin(); c != path.rend(); ++c) {
+      if (slot() == kEmpty) {
+        tree_.push_back({kEmpty, kEmpty, kEmpty, kEmpty});
+        slot() = Slot(tree_.size() - 1);
+      }
+      if (slot() < 0) bad_leaf(i, "overlaps another leaf");
+      node = slot();
+      child = *c;
+    }
+    if (slot() != kEmpty) bad_leaf(i, "overlaps another leaf");
+    slot() = ~Slot(i);
+  }
+  for (const auto& children : tree_)
+    for (Slot c : children)
+      if (c == kEmpty) throw std::invalid_argument("triangulation: the leaves leave a gap in the patch");
+}
+
+// Fans: vertices are the centroids (vertex i = leaf i) and every distinct leaf corner. Leaf edges lie
+// on three families of grid lines (t = const, s = const, s + t = const); the corners on each line are
+// sorted along it, so the corners strictly inside a leaf edge are one binary search away.
+void PatchTriangulation::build_triangle_fans() {
+  const auto n = std::uint32_t(leaves_.size());
+  const double unit = std::ldexp(1.0, -max_depth_);
+  vertices_.clear();
+  triangles_.clear();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const auto c = triangle_corners(leaves_[i], max_depth_);
+    const double s = double(c[0][0] + c[1][0] + c[2][0]) * unit / 3, t = double(c[0][1] + c[1][1] + c[2][1]) * unit / 3;
+    vertices_.push_back({s, t, leaves_[i].value, VertexKind::leaf_centre, i});
+  }
+  // Distinct corners, by packed position.
+  std::vector<std::uint64_t> keys;
+  keys.reserve(3 * std::size_t(n));
+  for (const Leaf& l : leaves_)
+    for (const auto& p : triangle_corners(l, max_depth_)) keys.push_back(pack(p[0], p[1]));
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  auto vertex_of = [&](std::uint64_t x, std::uint64_t y) {
+    return n + std::uint32_t(std::lower_bound(keys.begin(), keys.end(), pack(x, y)) - keys.begin());
+  };
+  for (std::uint64_t k : keys)
+    vertices_.push_back({double(key_x(k)) * unit, double(key_y(k)) * unit, Rgb{}, VertexKind::corner, 0});
+
+  // Each family: (line, position along it, vertex), sorted.
+  struct OnLine {
+    std::uint64_t line, along;
+    std::uint32_t vertex;
+    bool operator<(const OnLine& o) const { return line != o.line ? line < o.line : along < o.along; }
+  };
+  std::vector<OnLine> rows, columns, diagonals;  // t = const (along s), s = const (along t), s + t = const (along s)
+  for (std::uint32_t k = 0; k < keys.size(); ++k) {
+    const std::uint64_t x = key_x(keys[k]), y = key_y(keys[k]);
+    rows.push_back({y, x, n + k});
+    columns.push_back({x, y, n + k});
+    diagonals.push_back({x + y, x, n + k});
+  }
+  std::sort(rows.begin(), rows.end());
+  std::sort(columns.begin(), columns.end());
+  std::sort(diagonals.begin(), diagonals.end());
+  // Corners strictly between a and b on a line, in order from a to b.
+  auto between = [](const std::vector<OnLine>& family, std::uint64_t line, std::uint64_t a, std::uint64_t b,
+                    std::vector<std::uint32_t>& out) {
+    const std::uint64_t lo = std::min(a, b), hi = std::max(a, b);
+    auto first = std::upper_bound(family.begin(), family.end(), OnLine{line, lo, 0});
+    auto last = std::lower_bound(family.begin(), family.end(), OnLine{line, hi, 0});
+    const std::size_t start = out.size();
+    for (auto it = first; it < last; ++it) out.push_back(it->vertex);
+    if (a > b) std::reverse(out.begin() + std::ptrdiff_t(start), out.end());
+  };
+
+  std::vector<std::vector<std::uint32_t>> touching(keys.size());  // corner -> leaves touching it
+  fan_begin_.assign(n + 1, 0);
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const auto c = triangle_corners(leaves_[i], max_depth_);
+    ring.clear();
+    for (int e = 0; e < 3; ++e) {
+      const auto& a = c[std::size_t(e)];
+      const auto& b = c[std::size_t((e + 1) % 3)];
+      ring.push_back(vertex_of(a[0], a[1]));
+      if (a[1] == b[1]) between(rows, a[1], a[0], b[0], ring);                     // t = const
+      else if (a[0] == b[0]) between(columns, a[0], a[1], b[1], ring);             // s = const
+      else between(diagonals, a[0] + a[1], a[0], b[0], ring);                      // s + t = const
+    }
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      triangles_.push_back({{i, ring[k], ring[(k + 1) % ring.size()]}, i});
+      touching[ring[k] - n].push_back(i);
+    }
+    fan_begin_[i + 1] = std::uint32_t(triangles_.size());
+  }
+  fit_corner_values(touching);
+}
+
+// A corner's value: the least-squares plane through the touching leaves' (centroid, value) pairs,
+// evaluated at the corner and clamped to their range per channel; with fewer than three touching
+// leaves or collinear centroids, their blend weighted by inverse size (as quad boundary vertices).
+void PatchTriangulation::fit_corner_values(const std::vector<std::vector<std::uint32_t>>& touching) {
+  const auto n = std::uint32_t(leaves_.size());
+  for (std::size_t k = 0; k < touching.size(); ++k) {
+    TriVertex& v = vertices_[n + k];
+    const std::vector<std::uint32_t>& around = touching[k];
+    // Coordinates relative to the corner, in units of the smallest touching leaf, for conditioning.
+    double smallest = 1;
+    std::uint32_t deepest = around[0];
+    for (std::uint32_t l : around) {
+      smallest = std::min(smallest, std::ldexp(1.0, -leaves_[l].depth));
+      if (leaves_[l].depth > leaves_[deepest].depth) deepest = l;
+    }
+    v.leaf = deepest;
+    double m[3][3] = {};
+    for (std::uint32_t l : around) {
+      const double row[3] = {1, (vertices_[l].s - v.s) / smallest, (vertices_[l].t - v.t) / smallest};
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) m[a][b] += row[a] * row[b];
+    }
+    // The value at the corner is the first unknown of the 3x3 normal equations: by Cramer's rule
+    // with the cofactors of the first column.
+    const double c0 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    const double c1 = m[0][1] * m[2][2] - m[0][2] * m[2][1];
+    const double c2 = m[0][1] * m[1][2] - m[0][2] * m[1][1];
+    const double det = m[0][0] * c0 - m[1][0] * c1 + m[2][0] * c2;
+    const bool fit = around.size() >= 3 && det > 1e-9 * double(around.size() * around.size());
+    Rgb lo = leaves_[around[0]].value, hi = lo, value, blend;
+    double weight = 0;
+    for (std::uint32_t l : around) {
+      const Rgb& x = leaves_[l].value;
+      for (int ch = 0; ch < kChannels; ++ch) lo[ch] = std::min(lo[ch], x[ch]), hi[ch] = std::max(hi[ch], x[ch]);
+      const double w = std::ldexp(1.0, leaves_[l].depth);
+      blend += x * w;
+      weight += w;
+      if (fit) {
+        const double row1 = (vertices_[l].s - v.s) / smallest, row2 = (vertices_[l].t - v.t) / smallest;
+        // (adj(M) b)_0 / det with b = sum row * value: the cofactor row of the first unknown.
+        const double coefficient = (c0 - row1 * c1 + row2 * c2) / det;
+        value += x * coefficient;
+      }
+    }
+    if (!fit) value = blend / weight;
+    for (int ch = 0; ch < kChannels; ++ch) value[ch] = std::clamp(value[ch], lo[ch], hi[ch]);
+    v.value = value;
+  }
+}
+
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value) {
   std::vector<Leaf> leaves;
   std::vector<NodeId> stack{forest.root(patch)};
@@ -316,7 +539,7 @@ std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vecto
     const NodeId id = stack.back();
     stack.pop_back();
     if (node.role == Role::current) {
-      leaves.push_back({node.depth, node.ix, node.iy, node_value.at(std::size_t(id))});
+      leaves.push_back({node.depth, node.ix, node.iy, node_value.at(std::size_t(id)), node.cell});
     } else if (node.has_children()) {
       for (int c = 3; c >= 0; --c) stack.push_back(node.first_child + c);
     }

@@ -1,6 +1,6 @@
 #pragma once
-// The Embree scene built from a Scene: patches and lights as quads (whose hit (u, v) is the patch's
-// own (s, t)), spheres analytic. Answers nearest-hit queries in terms of the scene's objects.
+// The Embree scene built from a Scene: patches and lights as quads or triangles (whose hit (u, v) is the
+// shape's own (s, t)), spheres analytic. Answers nearest-hit queries in terms of the scene's objects.
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -118,7 +118,12 @@ class Geometry {
  private:
   SurfaceHit intersect_analytic_spheres(const Vec3& origin, const Vec3& dir, double tmin, double tmax) const;
   void log_ray(const Vec3& origin, const Vec3& dir) const;
-  void add_quads(const std::vector<Parallelogram>& shapes, SurfaceKind kind);
+  // One Embree mesh of the shapes of one ShapeKind among `all` (a kind's patches or lights).
+  void add_shapes(const std::vector<Parallelogram>& all, SurfaceKind kind, ShapeKind shape);
+  int scene_index(unsigned geom, unsigned prim) const {
+    const int* table = index_table_[geom];
+    return table ? table[prim] : static_cast<int>(prim);
+  }
   void add_spheres();
 
   const Scene& source_;
@@ -130,6 +135,8 @@ class Geometry {
   const Sphere* analytic_spheres_ = nullptr;  // the scene's spheres when solved outside Embree, else none
   std::size_t analytic_sphere_count_ = 0;
   std::vector<SurfaceKind> kind_of_geom_;      // by Embree geomID
+  std::vector<std::vector<int>> index_of_geom_;  // by geomID: scene index of each primID (empty: identity)
+  std::vector<const int*> index_table_;        // by geomID: index_of_geom_'s data, nullptr for identity
   struct Lookup;  // per-surface normals
   std::unique_ptr<Lookup> lookup_;
 };
@@ -154,7 +161,7 @@ inline NearestHit Geometry::nearest(const Vec3& origin, const Vec3& dir) const {
   rtcIntersect1(scene_, &context, &rh);
   if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
     hit.kind = kind_of_geom_[rh.hit.geomID];
-    hit.index = static_cast<int>(rh.hit.primID);
+    hit.index = scene_index(rh.hit.geomID, rh.hit.primID);
     hit.distance = rh.ray.tfar;
     hit.u = rh.hit.u;
     hit.v = rh.hit.v;

@@ -10,12 +10,12 @@
 namespace hmcrad {
 
 // A point lies on a patch when it is within this distance of the patch's plane (metres) and inside
-// the parallelogram up to the same distance beyond its edges.
+// the parallelogram (or triangle) up to the same distance beyond its edges.
 inline constexpr double kProbeTolerance = 1e-4;
 
 struct PatchPoint {
   int patch = -1;
-  double s = 0, t = 0;     // clamped into [0, 1]
+  double s = 0, t = 0;     // clamped onto the shape (Shape::clamp)
   double distance = 0;     // from the patch's plane, signed: > 0 on the front side
 };
 

@@ -1,6 +1,7 @@
 #pragma once
 // The forest of quad-trees, one per diffuse patch, over the patch's parameter square (s, t) in [0,1]^2
-// (Tobler et al.; paper section 2). Nodes live in one flat array with dense, stable integer ids, so that
+// (Tobler et al.; paper section 2), or over a triangle patch's (s, t) >= 0, s + t <= 1, which splits
+// into four at its edge midpoints (docs/triangle-elements.md has the addressing). Nodes live in one flat array with dense, stable integer ids, so that
 // epoch tallies are plain arrays indexed by id (reduced over MPI) and the structure serialises as arrays.
 //
 // Layers: the `current` nodes tile each patch and form the piecewise-constant answer; every current
@@ -8,6 +9,7 @@
 // are `interior`. A hit is tallied at the deepest node containing it and counted at every ancestor too
 // (equivalent to the paper's "registered at each level"), so a node's hits always equal the sum of its
 // children's hits since the children were created.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -22,13 +24,40 @@ inline constexpr int kMaxTreeDepth = 30;
 
 enum class Role : std::uint8_t { interior = 0, current = 1, preview = 2 };
 
+// The shape of a node's cell in its patch's (s, t), all inside the square [ix, ix+1] x [iy, iy+1] / 2^depth:
+// square: that square. triangle: its lower-left half, corners (ix, iy), (ix+1, iy), (ix, iy+1), oriented as
+// the root triangle. triangle_flipped: its upper-right half, rotated 180 degrees: corners (ix+1, iy+1),
+// (ix, iy+1), (ix+1, iy) in that (origin, edge_u, edge_v) order. A triangle root is a `triangle`.
+enum class Cell : std::uint8_t { square = 0, triangle = 1, triangle_flipped = 2 };
+
+// Child c's cell and indices (the one rule add_children and the validation share):
+// square: c = (s-high ? 1 : 0) + (t-high ? 2 : 0). triangle: 0 at the node's origin corner, 1 at its
+// edge_u corner, 2 at its edge_v corner (each the same orientation as the node), 3 the middle, rotated.
+struct ChildCell {
+  Cell cell;
+  std::uint32_t ix, iy;
+};
+inline ChildCell child_cell(Cell cell, std::uint32_t ix, std::uint32_t iy, int c) {
+  const std::uint32_t hs = std::uint32_t(c & 1), ht = std::uint32_t(c >> 1);
+  switch (cell) {
+    case Cell::square: return {Cell::square, 2 * ix + hs, 2 * iy + ht};
+    case Cell::triangle:
+      return c == 3 ? ChildCell{Cell::triangle_flipped, 2 * ix, 2 * iy} : ChildCell{Cell::triangle, 2 * ix + hs, 2 * iy + ht};
+    case Cell::triangle_flipped:
+      return c == 3 ? ChildCell{Cell::triangle, 2 * ix + 1, 2 * iy + 1}
+                    : ChildCell{Cell::triangle_flipped, 2 * ix + 1 - hs, 2 * iy + 1 - ht};
+  }
+  return {cell, ix, iy};
+}
+
 struct Node {
   NodeId parent = kNoNode;
   NodeId first_child = kNoNode;  // children are first_child + c, c = (s-high ? 1 : 0) + (t-high ? 2 : 0)
   std::int32_t patch = 0;
   std::uint8_t depth = 0;        // the root is depth 0
   Role role = Role::current;
-  std::uint32_t ix = 0, iy = 0;  // bounds: s in [ix, ix+1] / 2^depth, t in [iy, iy+1] / 2^depth
+  Cell cell = Cell::square;      // the shape within the square below
+  std::uint32_t ix = 0, iy = 0;  // bounding square: s in [ix, ix+1] / 2^depth, t in [iy, iy+1] / 2^depth
   std::uint64_t start_photon = 0;  // global photon count when this node started collecting
 
   // Received since start_photon.
@@ -43,26 +72,88 @@ struct Node {
 
   double s0() const { return double(ix) / double(1u << depth); }
   double t0() const { return double(iy) / double(1u << depth); }
-  double size() const { return 1.0 / double(1u << depth); }  // side length in (s, t)
-  double area_fraction() const { return size() * size(); }   // of the patch
+  double size() const { return 1.0 / double(1u << depth); }  // side length in (s, t) of the bounding square
+  double area_fraction() const { return size() * size(); }   // of the patch (4^-depth for every cell)
   bool has_children() const { return first_child != kNoNode; }
+  bool is_triangle() const { return cell != Cell::square; }
+  // The node's own coordinates (a, b) of the patch point (s, t): a, b in [0,1] inside a square cell;
+  // a, b >= 0, a + b <= 1 inside a triangle (a along its edge_u, b along its edge_v).
+  void local(double s, double t, double& a, double& b) const {
+    a = (s - s0()) / size();
+    b = (t - t0()) / size();
+    if (cell == Cell::triangle_flipped) a = 1 - a, b = 1 - b;
+  }
+  // The patch point (s, t) at the node's own coordinates (a, b).
+  void patch_point(double a, double b, double& s, double& t) const {
+    if (cell == Cell::triangle_flipped) a = 1 - a, b = 1 - b;
+    s = s0() + a * size();
+    t = t0() + b * size();
+  }
   bool contains(double s, double t) const {
-    return s >= s0() && s <= s0() + size() && t >= t0() && t <= t0() + size();
+    double a, b;
+    local(s, t, a, b);
+    if (!is_triangle()) return a >= 0 && a <= 1 && b >= 0 && b <= 1;
+    return a >= 0 && b >= 0 && a + b <= 1;
   }
   bool operator==(const Node&) const = default;
 };
+
+// The descent from a root to the deepest node containing (s, t), by exact integer arithmetic on
+// S = floor(s 2^30), T = floor(t 2^30) (s, t clamped into the root's cell). has_children(id) and
+// child(id, c) walk the caller's tree: Forest::locate, TallySink::locate and the triangulation's lookup
+// tree share this with their own arrays.
+// Square roots (see src/quadtree.cpp): the child at depth d is bit 29 - d of S plus twice that of T.
+// Triangle roots, in the node's own integer coordinates (S, T >= 0, S + T <= n, n = 2^(30 - d)) with
+// h = n / 2: S >= h -> child 1 (S -= h); else T >= h -> child 2 (T -= h); else S + T < h -> child 0;
+// else child 3, whose own coordinates are (h - S, h - T) (it is rotated 180 degrees). A point on a
+// shared edge goes to the child tested first; every point of the triangle lands in exactly one leaf.
+template <class Id, class HasChildren, class Child>
+Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Child&& child) {
+  constexpr std::uint32_t kOne = 1u << kMaxTreeDepth;
+  const auto fixed = [](double x) {
+    if (!(x >= 0.0)) return 0u;  // also NaN
+    return x >= 1.0 ? kOne : static_cast<std::uint32_t>(x * 0x1p30);
+  };
+  std::uint32_t S = fixed(s), T = fixed(t);
+  if (root == Cell::square) {
+    S = std::min(S, kOne - 1);  // s == 1 ends in the last cell
+    T = std::min(T, kOne - 1);
+    for (int bit = kMaxTreeDepth - 1; has_children(id); --bit)
+      id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
+    return id;
+  }
+  T = std::min(T, kOne - S);
+  for (std::uint32_t h = kOne / 2; has_children(id); h /= 2) {
+    int c;
+    if (S >= h) {
+      c = 1, S -= h;
+    } else if (T >= h) {
+      c = 2, T -= h;
+    } else if (S + T < h) {
+      c = 0;
+    } else {
+      c = 3, S = h - S, T = h - T;
+    }
+    id = child(id, c);
+  }
+  return id;
+}
 
 class Forest {
  public:
   Forest() = default;
 
-  // Adaptive: one current root per patch, each with four preview children, collecting from photon 0;
-  // with min_depth > 0 the current layer starts at that depth instead (all nodes split before photon 0).
-  // Throws std::invalid_argument unless 0 <= max_depth <= kMaxTreeDepth.
+  // Adaptive: one current root per patch (a square or a triangle cell, as `roots` says), each with four
+  // preview children, collecting from photon 0; patch p's current layer starts at start_depth[p] instead
+  // where that is > 0 (its nodes split before photon 0, level by level, in id order).
+  // Throws std::invalid_argument unless 0 <= max_depth <= kMaxTreeDepth and the sizes agree.
+  static Forest adaptive(const std::vector<Cell>& roots, int max_depth, const std::vector<int>& start_depth);
+  // All roots squares, all starting at min_depth.
   static Forest adaptive(int patch_count, int max_depth, int min_depth = 0);
   // Uniform a-priori grid: every patch subdivided to `depth`, its 4^depth leaves current, no previews
   // (max_depth() == depth).
-  static Forest uniform(int patch_count, int depth);
+  static Forest uniform(const std::vector<Cell>& roots, int depth);
+  static Forest uniform(int patch_count, int depth) { return uniform(std::vector<Cell>(std::size_t(std::max(0, patch_count)), Cell::square), depth); }
 
   int patch_count() const { return static_cast<int>(roots_.size()); }
   NodeId root(int patch) const { return roots_[patch]; }
@@ -71,7 +162,8 @@ class Forest {
   const std::vector<Node>& nodes() const { return nodes_; }
   int max_depth() const { return max_depth_; }
 
-  // The deepest existing node containing (s, t) on `patch` (s, t clamped to [0,1]).
+  // The deepest existing node containing (s, t) on `patch` (s, t clamped to [0,1], and for a triangle
+  // patch t lowered until s + t <= 1).
   NodeId locate(int patch, double s, double t) const;
 
   // Add a tally collected at node `id` (a deepest node) to it and to all of its ancestors.

@@ -44,6 +44,12 @@ struct RefineReport {
   void merge(const RefineReport& o);
 };
 
+// The depth each patch's current layer starts at (min_depth in the scene's [run]): the largest patch
+// starts at min_depth, and every other patch at the depth whose cells come closest in area (by ratio)
+// to the largest patch's starting cells, never deeper than min_depth. So a 0.5 m box face starts as
+// one cell where a 20 m floor starts as 16 (docs/triangle-elements.md, "Start depth").
+std::vector<int> start_depths(const std::vector<double>& patch_areas, int min_depth);
+
 // Does current node `id` differ from its preview children enough to split, at this stage?
 bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const Stage& stage,
              std::uint64_t photon_now);

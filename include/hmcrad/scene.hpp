@@ -23,6 +23,17 @@ struct Shape {
   Vec3 normal() const { return normalize(cross(edge_u, edge_v)); }
   double area() const { return length(cross(edge_u, edge_v)) * (kind == ShapeKind::triangle ? 0.5 : 1.0); }
   bool is_triangle() const { return kind == ShapeKind::triangle; }
+  // Moves (s, t) onto the shape: each into [0, 1], and for a triangle onto s + t <= 1 (scaled back
+  // towards the origin corner). Hits come from Embree in float and may lie a rounding error outside.
+  void clamp(double& s, double& t) const {
+    s = !(s >= 0.0) ? 0.0 : (s > 1.0 ? 1.0 : s);  // NaN -> 0
+    t = !(t >= 0.0) ? 0.0 : (t > 1.0 ? 1.0 : t);
+    if (kind == ShapeKind::triangle && s + t > 1.0) {
+      const double k = 1.0 / (s + t);
+      s *= k;
+      t = 1.0 - s;
+    }
+  }
 };
 // Most code predates triangles and names the shape by its first kind.
 using Parallelogram = Shape;

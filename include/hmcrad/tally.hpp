@@ -60,31 +60,32 @@ class TallySink : public HitSink {
   }
   void commit(NodeId id, const Rgb& weight) { tally_.record(id, weight); }
 
-  // Forest::locate(patch, s, t), by the same bits (see src/quadtree.cpp).
+  // Forest::locate(patch, s, t), by the same descent (see descend() in quadtree.hpp).
   NodeId locate(int patch, double s, double t) {
     if (forest_.size() != first_child_.size() || forest_.nodes().data() != nodes_seen_) snapshot();
-    constexpr std::uint32_t kTop = (1u << kMaxTreeDepth) - 1;
-    const std::uint32_t S = std::min(static_cast<std::uint32_t>(unit(s) * 0x1p30), kTop);
-    const std::uint32_t T = std::min(static_cast<std::uint32_t>(unit(t) * 0x1p30), kTop);
-    NodeId id = roots_.at(static_cast<std::size_t>(patch));
-    for (int bit = kMaxTreeDepth - 1; first_child_[id] != kNoNode; --bit)
-      id = first_child_[id] + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
-    return id;
+    const std::size_t p = static_cast<std::size_t>(patch);
+    return descend(
+        roots_.at(p), root_cell_[p], s, t, [this](NodeId id) { return first_child_[std::size_t(id)] != kNoNode; },
+        [this](NodeId id, int c) { return first_child_[std::size_t(id)] + NodeId(c); });
   }
 
  private:
-  static double unit(double x) { return !(x >= 0.0) ? 0.0 : (x > 1.0 ? 1.0 : x); }  // NaN -> 0
   void snapshot() {
     first_child_.resize(forest_.size());
     for (std::size_t i = 0; i < first_child_.size(); ++i) first_child_[i] = forest_.node(NodeId(i)).first_child;
     roots_.resize(std::size_t(forest_.patch_count()));
-    for (int p = 0; p < forest_.patch_count(); ++p) roots_[std::size_t(p)] = forest_.root(p);
+    root_cell_.resize(roots_.size());
+    for (int p = 0; p < forest_.patch_count(); ++p) {
+      roots_[std::size_t(p)] = forest_.root(p);
+      root_cell_[std::size_t(p)] = forest_.node(forest_.root(p)).cell;
+    }
     nodes_seen_ = forest_.nodes().data();
   }
 
   const Forest& forest_;
   EpochTally& tally_;
   std::vector<NodeId> first_child_, roots_;
+  std::vector<Cell> root_cell_;
   const Node* nodes_seen_ = nullptr;
 };
 

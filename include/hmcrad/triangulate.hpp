@@ -12,28 +12,39 @@
 //
 // Lookup is O(depth) to find the leaf (an implicit quad-tree over the leaves) plus O(log fan) to find
 // the triangle (a binary search over the leaf's triangles, sorted by angle around its centre).
+//
+// A triangle patch's leaves (cells Cell::triangle / triangle_flipped, docs/triangle-elements.md) are
+// triangulated differently: each leaf is a fan from its centroid to its boundary polygon, which holds
+// its three corners and every other leaf's corner lying on its edges, so neighbours share every vertex
+// of a shared edge and there are no T-vertices. Centroids carry the leaf's value; a corner carries the
+// least-squares linear fit of the centroid values of the leaves touching it, clamped to their range
+// (so linear functions are reproduced wherever a corner is surrounded by leaves), or their
+// inverse-size blend where the fit is undetermined (docs/triangulation.md, "Triangle patches").
 #include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
 
+#include "hmcrad/quadtree.hpp"
 #include "hmcrad/vec3.hpp"
 
 namespace hmcrad {
 
-class Forest;
-
-// One current leaf of a patch's quad-tree: s in [ix, ix+1] / 2^depth, t in [iy, iy+1] / 2^depth, with
-// its constant value (radiosity or irradiance; the triangulation does not care which).
+// One current leaf of a patch's quad-tree: s in [ix, ix+1] / 2^depth, t in [iy, iy+1] / 2^depth (or,
+// for a triangle cell, the part of that square Node::cell names), with its constant value (radiosity
+// or irradiance; the triangulation does not care which).
 struct Leaf {
   std::uint8_t depth = 0;
   std::uint32_t ix = 0, iy = 0;
   Rgb value;
+  Cell cell = Cell::square;
 };
 
 inline constexpr int kMaxLeafDepth = 31;  // as Node: bounds use 1u << depth
 
-enum class VertexKind : std::uint8_t { leaf_centre = 0, boundary = 1 };
+// leaf_centre: a leaf's centre (centroid for triangles). boundary: a quad leaf corner on the patch
+// boundary. corner: a triangle leaf's corner (anywhere on the patch).
+enum class VertexKind : std::uint8_t { leaf_centre = 0, boundary = 1, corner = 2 };
 
 struct TriVertex {
   double s = 0, t = 0;
@@ -63,9 +74,11 @@ class PatchTriangulation {
     std::uint32_t begin = 0, end = 0;  // [begin, end) into triangles()
   };
 
-  // Throws std::invalid_argument unless the leaves tile [0,1]^2 (no gaps, no overlaps, depth at most
-  // kMaxLeafDepth, indices in range).
+  // Throws std::invalid_argument unless the leaves tile [0,1]^2, or all are triangle cells tiling the
+  // triangle s, t >= 0, s + t <= 1 (no gaps, no overlaps, depth at most kMaxLeafDepth, or
+  // kMaxTreeDepth for triangles, indices in range).
   explicit PatchTriangulation(std::vector<Leaf> leaves);
+  bool is_triangle() const { return triangle_; }
 
   const std::vector<Leaf>& leaves() const { return leaves_; }
   // Vertex i < leaves().size() is the centre of leaf i; boundary vertices follow.
@@ -92,6 +105,9 @@ class PatchTriangulation {
 
   void build_tree();
   void build_triangles();
+  void build_triangle_tree();
+  void build_triangle_fans();
+  void fit_corner_values(const std::vector<std::vector<std::uint32_t>>& touching);
   void build_stars();
   std::uint32_t locate_fixed(std::uint64_t x, std::uint64_t y) const;
   TriangleLocation best_in_star(std::uint32_t leaf, double s, double t, std::size_t first,
@@ -109,6 +125,7 @@ class PatchTriangulation {
   Slot root_ = 0;
   std::vector<std::array<Slot, 4>> tree_;  // children c = (s-high ? 1 : 0) + (t-high ? 2 : 0), as Node
   int max_depth_ = 0;
+  bool triangle_ = false;  // triangle leaves: fans per leaf, star(l) == fan(l)
 };
 
 // The current leaves of `patch` in `forest`, each valued node_value[id] (indexed by NodeId).

@@ -1,5 +1,6 @@
 #include "hmcrad/io/ply.hpp"
 
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -30,6 +31,19 @@ void add_constant(SurfaceMesh& mesh, const Patch& patch, const PatchTriangulatio
     const double size = std::ldexp(1.0, -leaf.depth);
     const double s0 = leaf.ix * size, t0 = leaf.iy * size, s1 = s0 + size, t1 = t0 + size;
     const auto base = static_cast<std::uint32_t>(mesh.positions.size());
+    if (leaf.cell != Cell::square) {
+      // A triangle leaf's corners (docs/results-format.md, /leaves/cell), counter-clockwise in (s, t).
+      const bool up = leaf.cell == Cell::triangle;
+      using St = std::pair<double, double>;
+      const std::array<St, 3> corners = up ? std::array<St, 3>{St{s0, t0}, St{s1, t0}, St{s0, t1}}
+                                           : std::array<St, 3>{St{s1, t1}, St{s0, t1}, St{s1, t0}};
+      for (const auto& [s, t] : corners) {
+        mesh.positions.push_back(patch.shape.point(s, t));
+        mesh.radiosity.push_back(patch.reflectance * leaf.value);
+      }
+      mesh.faces.push_back({base, base + 1, base + 2});
+      continue;
+    }
     // Counter-clockwise in (s, t), so the faces' normals are the patch's front.
     for (const auto& [s, t] : {std::pair{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}) {
       mesh.positions.push_back(patch.shape.point(s, t));

@@ -44,6 +44,7 @@ void write_forest(const h5::Group& g, const Forest& forest) {
   g.write("patch", column<std::int32_t>(nodes, [](const Node& n) { return n.patch; }));
   g.write("depth", column<std::uint8_t>(nodes, [](const Node& n) { return n.depth; }));
   g.write("role", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.role); }));
+  g.write("cell", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.cell); }));
   g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
   g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
   g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
@@ -60,6 +61,8 @@ Forest read_forest(const h5::Group& g) {
   const auto patch = g.read<std::int32_t>("patch");
   const auto depth = g.read<std::uint8_t>("depth");
   const auto role = g.read<std::uint8_t>("role");
+  // Files from before triangle elements have no cell column: every node is a square.
+  const auto cell = g.exists("cell") ? g.read<std::uint8_t>("cell") : std::vector<std::uint8_t>(parent.size(), 0);
   const auto ix = g.read<std::uint32_t>("ix");
   const auto iy = g.read<std::uint32_t>("iy");
   const auto start = g.read<std::uint64_t>("start_photon");
@@ -69,7 +72,7 @@ Forest read_forest(const h5::Group& g) {
   const auto base = g.read<std::uint64_t>("preview_base");
   const auto stage = g.read<std::uint32_t>("next_stage");
   const std::size_t n = parent.size();
-  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), ix.size(), iy.size(),
+  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), cell.size(), ix.size(), iy.size(),
                            start.size(), hits.size(), base.size(), stage.size(), weight.size() / 3,
                            weight_sq.size() / 3})
     if (size != n) g.fail("forest arrays have different lengths");
@@ -82,6 +85,8 @@ Forest read_forest(const h5::Group& g) {
     d.depth = depth[i];
     if (role[i] > 2) g.fail("forest has an unknown node role");
     d.role = Role(role[i]);
+    if (cell[i] > 2) g.fail("forest has an unknown node cell");
+    d.cell = Cell(cell[i]);
     d.ix = ix[i];
     d.iy = iy[i];
     d.start_photon = start[i];
@@ -97,6 +102,20 @@ Forest read_forest(const h5::Group& g) {
     return Forest::from_nodes(std::move(nodes), int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
   } catch (const std::exception& e) {
     g.fail(std::string("inconsistent forest: ") + e.what());
+  }
+}
+
+// One tree per patch, each root the patch's shape: a file edited by hand (or a scene text that does not
+// match its forest) is refused rather than read as if triangles were squares.
+void check_forest_shapes(const std::string& path, const Scene& scene, const Forest& forest) {
+  if (std::size_t(forest.patch_count()) != scene.patches.size())
+    throw InputError(path + ": the forest has " + std::to_string(forest.patch_count()) + " trees but the scene has " +
+                     std::to_string(scene.patches.size()) + " patches");
+  for (int p = 0; p < forest.patch_count(); ++p) {
+    const bool triangle = forest.node(forest.root(p)).is_triangle();
+    if (triangle != scene.patches[std::size_t(p)].shape.is_triangle())
+      throw InputError(path + ": the tree of patch '" + scene.patches[std::size_t(p)].name + "' is a " +
+                       (triangle ? "triangle" : "square") + " but the patch is not");
   }
 }
 
@@ -116,6 +135,9 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   std::vector<double> bounds;
   for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
   g.write("bounds", bounds, 4);
+  // The leaf's shape within its bounds (docs/results-format.md): 0 the square, 1 the triangle with corners
+  // (s0,t0) (s1,t0) (s0,t1), 2 the triangle with corners (s1,t1) (s0,t1) (s1,t0).
+  g.write("cell", column<std::uint8_t>(leaves, [](const Node& n) { return std::uint8_t(n.cell); }));
   g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
   g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
   g.write("irradiance", rgb_column(leaves, irradiance), kChannels);
@@ -293,6 +315,7 @@ RunFile read_run_file(const std::string& path) {
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
     st.forest = read_forest(f.open_group("forest"));
+    check_forest_shapes(path, out.scene, st.forest);
     st.history = read_history(f);
     st.stats.data = f.open_group("stats").read<std::uint64_t>("exact");
     if (st.stats.data.size() != ExactStats().data.size()) throw InputError(path + ": stats have the wrong length");
