@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(cmake ninja-build g++ pkg-config libembree-dev libopenmpi-dev openmpi-bin libhdf5-dev hdf5-tools
           libopenexr-dev libcereal-dev libgtest-dev librandom123-dev libtomlplusplus-dev libcli11-dev libpng-dev
           libassimp-dev libssl-dev
-          python3-matplotlib python3-h5py python3-numpy python3-pytest)
+          time python3-matplotlib python3-h5py python3-numpy python3-pytest)
 if [[ "${1:-}" == "--test" ]]; then packages+=(slurm-wlm munge assimp-testmodels); fi
 
 missing=()

@@ -97,12 +97,14 @@ class ImportLog {
 
   // The first message that reports a repair: every error, and warnings about dropped or ignored data.
   // Other warnings (such as 3-D texture coordinates reverted to 2-D) concern nothing this program reads.
-  // An OBJ's "usemtl" naming a material no MTL defines is the exception: the importer invents a grey
-  // material, which is then treated as having no colour (see invented_materials).
+  // Two OBJ "errors" are exceptions: a "usemtl" naming a material no MTL defines (the importer invents
+  // a grey material, then treated as having no colour: see invented_materials), and faces before any
+  // "o" or "g" line (they go into a default object; grouping is nothing this program reads).
   std::string first_repair() const {
     static const char* kRepairs[] = {"dropped", "ignor", "out of range", "out-of-range", "invalid", "not compatible"};
     for (const std::string& m : messages_) {
-      if (!invented_material(m).empty()) continue;
+      if (!invented_material(m).empty() || m.find("No object detected to attach a new mesh instance") != std::string::npos)
+        continue;
       if (m.rfind("Error", 0) == 0) return strip(m);
       for (const char* word : kRepairs)
         if (lower(m).find(word) != std::string::npos) return strip(m);

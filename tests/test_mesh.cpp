@@ -308,7 +308,7 @@ TEST(BadModels, GltfSchemaAndTypeFailures) {
 TEST(BadModels, PointsOnly) {
   expect_mesh_error("PLY/pond.0.ply", "cannot import: Validation failed: Mesh  contains no faces");
   expect_mesh_error("PLY/points.ply", "cannot import: Validation failed: Mesh  contains no faces");
-  expect_mesh_error("OBJ/testpoints.obj", "No object detected to attach a new mesh instance");
+  expect_mesh_error("OBJ/testpoints.obj", "has no triangles (only 24 points or lines)");
   TempDir dir;
   const std::string lines = dir.write("lines.obj", "o wire\nv 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2\nl 2 3\n");
   try {

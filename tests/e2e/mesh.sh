@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Meshes from the command line: the tessellation-invariance target (open-floor with its floor as 2
 # triangles and as a 100 x 100 grid of 20,000: leaf count and error within 15% at equal photons),
-# a broken model refused with exit 2 and nothing written, and a changed mesh file refused on resume
-# and by the post-processing commands, naming the file.
+# a broken model refused with exit 2 and nothing written, a changed mesh file refused on resume and by
+# the post-processing commands, naming the file, and the office generator (deterministic, ~10^5
+# triangles, its shipped scene file current, runs).
 source "$(dirname "$0")/lib/common.bash"
 cd "$WORK"
 photons=${HMCRAD_E2E_PHOTONS:-2000000}
@@ -81,4 +82,15 @@ err=$("$HMCRAD" export room.h5 --ply room.ply 2>&1 >/dev/null); rc=$?
 set -e
 check "export of a result whose mesh file changed exits 2, naming it" \
   bash -c "test $rc -eq 2 && grep -q 'scene1-room.mtl has changed' <<<\"$err\" && test ! -e room.ply"
+
+# ---- the generated office -------------------------------------------------------------------------
+python3 "$SRC/scripts/make-office.py" office-a > make-office.log
+python3 "$SRC/scripts/make-office.py" office-b > /dev/null
+check "the office generator is deterministic" cmp -s office-a/meshes/office.obj office-b/meshes/office.obj
+check "config/office.toml is the generator's scene file" cmp -s office-a/office.toml "$SRC/config/office.toml"
+triangles=$(grep -c '^f ' office-a/meshes/office.obj)
+echo "office: $triangles triangles"
+check "the office has about 10^5 triangles" test "$triangles" -ge 90000 -a "$triangles" -le 110000
+"$HMCRAD" run office-a/office.toml --photons 20000 --out office.h5 -q
+check "hmcrad runs the generated office" test -s office.h5
 finish

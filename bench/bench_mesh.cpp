@@ -1,0 +1,102 @@
+// Mesh scenes on one core: loading (import, checks, charts, digests) plus the BVH build, in seconds,
+// and the peak memory; then photon-tracing throughput on the mesh scene as a ratio to scene1's in the
+// same process (loops alternating, medians). Driven by scripts/bench-mesh.sh, which also runs 10^7
+// photons on the office for its leaf count.
+//
+//   bench_mesh MESH_SCENE.toml SCENE1.toml [--photons N] [--repeats R]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "hmcrad/chart.hpp"
+#include "hmcrad/geometry.hpp"
+#include "hmcrad/mesh.hpp"
+#include "hmcrad/transport.hpp"
+#include "hmcrad/uniform_grid.hpp"
+
+namespace {
+
+using namespace hmcrad;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double peak_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;  // Linux: kilobytes
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Photons per second of one single-threaded tracer pass into one tally cell per patch.
+double photons_per_second(const Scene& scene, const Geometry& geometry, std::uint64_t photons, std::uint64_t first) {
+  const Tracer tracer(scene, geometry);
+  UniformGrid grid(scene, 0);
+  TraceStats stats;
+  const auto t = Clock::now();
+  for (std::uint64_t i = first; i < first + photons; ++i) tracer.trace(i, grid, stats);
+  return double(photons) / seconds_since(t);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: bench_mesh MESH_SCENE.toml SCENE1.toml [--photons N] [--repeats R]\n");
+    return 2;
+  }
+  const std::string mesh_path = argv[1], scene1_path = argv[2];
+  std::uint64_t photons = 1000000;
+  int repeats = 3;
+  for (int i = 3; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--photons") photons = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+  }
+  enable_ftz_daz();
+  try {
+    const double before = peak_mib();
+    auto t = Clock::now();
+    const Scene mesh = load_scene(mesh_path);
+    const double load = seconds_since(t);
+    t = Clock::now();
+    const Geometry mesh_geometry(mesh);
+    const double bvh = seconds_since(t);
+    const double peak = peak_mib();
+    std::printf("scene %s: %zu patches, %zu lights from %zu mesh file(s)\n", mesh_path.c_str(), mesh.patches.size(),
+                mesh.lights.size(), mesh.mesh_files.size());
+    std::printf("load (import, checks, charts, digests): %.3f s\n", load);
+    std::printf("BVH build: %.3f s\n", bvh);
+    std::printf("load + BVH: %.3f s (target < 2 s)\n", load + bvh);
+    std::printf("peak memory after load + BVH: %.0f MiB (%.0f MiB before loading; target < 1024 MiB)\n", peak, before);
+
+    const Scene scene1 = load_scene(scene1_path);
+    const Geometry scene1_geometry(scene1);
+    std::vector<double> rate_mesh, rate_scene1, ratio;
+    for (int r = 0; r < repeats; ++r) {
+      // Alternating, each pass on new photon indices, so neither scene always runs first or warm.
+      const double a = photons_per_second(scene1, scene1_geometry, photons, r * photons);
+      const double b = photons_per_second(mesh, mesh_geometry, photons, r * photons);
+      rate_scene1.push_back(a);
+      rate_mesh.push_back(b);
+      ratio.push_back(b / a);
+      std::printf("repeat %d: scene1 %.3g photons/s, mesh scene %.3g photons/s, ratio %.3f\n", r + 1, a, b, b / a);
+    }
+    std::printf("photons/s per core (median of %d x %llu photons): scene1 %.3g, mesh scene %.3g, ratio %.3f "
+                "(target >= 0.6)\n",
+                repeats, (unsigned long long)photons, median(rate_scene1), median(rate_mesh), median(ratio));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_mesh: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
