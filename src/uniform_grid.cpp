@@ -3,13 +3,20 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace hmcrad {
 
 UniformGrid::UniformGrid(const Scene& scene, int depth) : depth_(depth) {
   if (depth < 0 || depth > 12) throw std::invalid_argument("UniformGrid: depth must be in [0, 12]");
   side_ = 1 << depth;
-  for (const Patch& p : scene.patches) cell_area_.push_back(p.shape.area() / (double(side_) * side_));
+  for (const Patch& p : scene.patches) {
+    // Square cells of the (s, t) square: a triangle patch's cells along its diagonal would be partial.
+    if (depth > 0 && p.shape.is_triangle())
+      throw std::invalid_argument("UniformGrid: patch '" + p.name +
+                                  "' is a triangle; only depth 0 is exact for triangles (Forest::uniform grids them)");
+    cell_area_.push_back(p.shape.area() / (double(side_) * side_));
+  }
   cells_.resize(cell_area_.size() * side_ * side_);
 }
 

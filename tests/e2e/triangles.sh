@@ -42,4 +42,26 @@ check "export writes a PLY mesh with faces" bash -c "grep -aq 'element face' mes
 "$HMCRAD" export "$r" --ply smooth.ply --interpolate >/dev/null
 check "interpolated export has more faces than leaves (fans)" bash -c \
   "test \$(grep -a 'element face' smooth.ply | cut -d' ' -f3) -gt \$(grep -a 'element face' mesh.ply | cut -d' ' -f3)"
+
+# Start depth follows patch size: a 20 x 20 m room with 400 small boxes (2000 faces of 0.25 m^2, 2006
+# patches) starts with 16 leaves on each of the floor and ceiling, 4 on each 20 x 4 m wall (its cells
+# closest to the floor's) and one on each box face: 2048 leaves, not 16 x 2006 = 32,096. After 200
+# photons nothing has split yet (no node reaches the first stage's hits).
+python3 - <<'PY' > boxes.toml
+print('[run]\nphotons = 2000\n')
+walls = [((0, 0, 0), (0, 0, 20), (20, 0, 0)), ((0, 4, 0), (20, 0, 0), (0, 0, 20)),
+         ((0, 0, 0), (0, 4, 0), (0, 0, 20)), ((20, 0, 0), (0, 0, 20), (0, 4, 0)),
+         ((0, 0, 0), (20, 0, 0), (0, 4, 0)), ((0, 0, 20), (0, 4, 0), (20, 0, 0))]
+for k, (o, u, v) in enumerate(walls):
+    print(f'[[patch]]\nname = "room{k}"\norigin = {list(o)}\nedge_u = {list(u)}\nedge_v = {list(v)}\nreflectance = [0.5, 0.5, 0.5]\n')
+for i in range(20):
+    for j in range(20):
+        x, z = 0.5 + i, 0.5 + j
+        print(f'[[box]]\nname = "b{i}-{j}"\nmin = [{x - 0.25}, 0, {z - 0.25}]\nmax = [{x + 0.25}, 0.5, {z + 0.25}]\n'
+              'reflectance = [0.5, 0.5, 0.5]\nomit = ["bottom"]\n')
+print('[[light]]\nname = "lamp"\norigin = [9, 3.99, 9]\nedge_u = [2, 0, 0]\nedge_v = [0, 0, 2]\npower = [100, 100, 100]')
+PY
+"$HMCRAD" run boxes.toml --photons 200 --epoch-photons 200 --out boxes.h5 -q >/dev/null
+leaves=$(h5dump -d /leaves/patch boxes.h5 | grep -o 'DATASPACE  SIMPLE { ( [0-9]*' | grep -o '[0-9]*$')
+check "400 boxes start with 2048 leaves, not 32,096 (got $leaves)" test "$leaves" -eq 2048
 finish
