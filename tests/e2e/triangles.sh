@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Triangle elements end to end, on config/scene2-triangles.toml (scene2 as triangle patches and lights):
-# identical results for 1 and 2 ranks (uniform and adaptive), probe, render and export on triangle
+# identical results for 1 and 2 ranks (uniform and every criterion), probe, render and export on triangle
 # hierarchies, and a check that the rank comparison can fail.
 source "$(dirname "$0")/lib/common.bash"
 cd "$WORK"
 scene="$SRC/config/scene2-triangles.toml"
 photons=${HMCRAD_E2E_PHOTONS:-60000}
-for method in uniform variance+multistage; do
+for method in uniform count multichannel+multistage variance+multistage; do
   for np in 1 2; do
     mpirun -np $np "$HMCRAD" run "$scene" --method "$method" --photons "$photons" --epoch-photons 5000 \
       --out "$method-$np.h5" -q >/dev/null
