@@ -5,17 +5,38 @@
 
 namespace hmcrad {
 
+namespace {
+
+// The 4^depth sample points of a patch, each standing for 4^-depth of its area: the midpoints of the
+// 2^depth x 2^depth square cells, or for a triangle the centroids of the 4^depth triangle cells of its
+// depth-`depth` subdivision (docs/triangle-elements.md): upright cells (i, j), i + j <= m - 1, and flipped
+// ones, i + j <= m - 2. Either way a piecewise-constant answer no deeper than `depth` is integrated exactly.
+template <class F>
+void for_each_sample(const Shape& shape, int depth, F&& f) {
+  const int m = 1 << depth;
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < m; ++i) {
+      if (!shape.is_triangle()) {
+        f((i + 0.5) / m, (j + 0.5) / m);
+        continue;
+      }
+      if (i + j <= m - 1) f((i + 1.0 / 3) / m, (j + 1.0 / 3) / m);
+      if (i + j <= m - 2) f((i + 2.0 / 3) / m, (j + 2.0 / 3) / m);
+    }
+}
+
+}  // namespace
+
 ReferenceSamples::ReferenceSamples(const Scene& scene, const RadiosityField& reference, int depth)
     : scene_(scene), depth_(depth) {
   const int m = 1 << depth;
   for (int p = 0; p < int(scene.patches.size()); ++p) {
     const double cell_area = scene.patches[p].shape.area() / double(m) / double(m);
     area_ += scene.patches[p].shape.area();
-    for (int j = 0; j < m; ++j)
-      for (int i = 0; i < m; ++i) {
-        values_.push_back(reference(p, (i + 0.5) / m, (j + 0.5) / m));
-        mean_ += values_.back() * cell_area;
-      }
+    for_each_sample(scene.patches[p].shape, depth, [&](double s, double t) {
+      values_.push_back(reference(p, s, t));
+      mean_ += values_.back() * cell_area;
+    });
   }
   mean_ = mean_ / area_;
 }
@@ -26,11 +47,10 @@ ErrorReport ReferenceSamples::error(const RadiosityField& result) const {
   std::size_t k = 0;
   for (int p = 0; p < int(scene_.patches.size()); ++p) {
     const double cell_area = scene_.patches[p].shape.area() / double(m) / double(m);
-    for (int j = 0; j < m; ++j)
-      for (int i = 0; i < m; ++i) {
-        const Rgb d = result(p, (i + 0.5) / m, (j + 0.5) / m) - values_[k++];
-        sq += d * d * cell_area;
-      }
+    for_each_sample(scene_.patches[p].shape, depth_, [&](double s, double t) {
+      const Rgb d = result(p, s, t) - values_[k++];
+      sq += d * d * cell_area;
+    });
   }
   ErrorReport out;
   for (int c = 0; c < kChannels; ++c) out.channel[c] = mean_[c] > 0 ? std::sqrt(sq[c] / area_) / mean_[c] : 0;
@@ -46,12 +66,15 @@ RadiosityField field_of(const Solution& solution, bool interpolate) {
 
 Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& normal) {
   const Parallelogram& q = light.shape;
-  const std::array<Vec3, 4> v = {q.origin, q.origin + q.edge_u, q.origin + q.edge_u + q.edge_v, q.origin + q.edge_v};
+  // The light's polygon in its own winding: four corners, or three for a triangle.
+  const std::array<Vec3, 4> v = {q.origin, q.origin + q.edge_u,
+                                 q.is_triangle() ? q.origin + q.edge_v : q.origin + q.edge_u + q.edge_v, q.origin + q.edge_v};
+  const int corners = q.is_triangle() ? 3 : 4;
   // Lambert: F = 1/(2 pi) sum_i angle_i * (n . unit(r_i x r_{i+1})), vertices ordered so the light's
   // front faces the point; with the light's own winding the sum comes out negative, hence the abs below.
   double f = 0;
-  for (int i = 0; i < 4; ++i) {
-    const Vec3 a = normalize(v[i] - point), b = normalize(v[(i + 1) % 4] - point);
+  for (int i = 0; i < corners; ++i) {
+    const Vec3 a = normalize(v[i] - point), b = normalize(v[(i + 1) % corners] - point);
     const Vec3 c = cross(a, b);
     const double len = length(c);
     if (len <= 0) continue;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hmcrad/errors.hpp"
+#include "hmcrad/evaluate.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/quadtree.hpp"
@@ -214,6 +215,36 @@ TEST(TriangleTransport, EmissionIsUniformOverTheTriangle) {
   EXPECT_NEAR(sum_s / n, 1.0 / 3, tolerance);
   EXPECT_NEAR(sum_t / n, 1.0 / 3, tolerance);
   EXPECT_LT(beyond, n / 100);
+}
+
+// ---- error metric and closed form on triangles -----------------------------------------------------
+
+// The error metric samples a triangle patch at the centroids of its triangle cells: the area mean of
+// the linear field 1 + s over the triangle is 4/3 (the centroid rule is exact for linear fields; the
+// square's midpoints would give 1.5), and a field 10% higher everywhere is off by its RMS.
+TEST(TriangleError, SamplesCoverTheTriangleOnly) {
+  Scene scene = fixtures::open_floor();
+  scene.patches[0].shape.kind = ShapeKind::triangle;
+  const RadiosityField reference = [](int, double s, double) { return Rgb(1, 1, 1) * (1 + s); };
+  const ReferenceSamples samples(scene, reference, 5);
+  for (int c = 0; c < kChannels; ++c) EXPECT_NEAR(samples.mean_radiosity()[c], 4.0 / 3, 1e-12);
+  const RadiosityField higher = [](int, double s, double) { return Rgb(1, 1, 1) * (1.1 * (1 + s)); };
+  // RMS of 0.1 (1 + s) over the triangle: E[(1 + s)^2] = 1 + 2/3 + 1/6 = 11/6 (the centroid rule's
+  // error on this quadratic at depth 5 is below 1e-4 of it).
+  EXPECT_NEAR(samples.error(higher).combined, 0.1 * std::sqrt(11.0 / 6) / (4.0 / 3), 1e-4);
+}
+
+// Lambert's closed form for a triangle light: the two halves of a parallelogram light, each with half
+// its power, give the parallelogram's irradiance at any point below.
+TEST(TriangleError, ClosedFormOfTwoHalvesIsTheParallelograms) {
+  const Scene quad = fixtures::open_floor();
+  const Scene tris = triangulated(quad);
+  for (const Vec3& p : {Vec3(0, 0, 0), Vec3(1.3, 0, -0.7), Vec3(-1.9, 0, 1.9)}) {
+    const Rgb whole = closed_form_irradiance(quad.lights[0], p, {0, 1, 0});
+    const Rgb halves = closed_form_irradiance(tris.lights[0], p, {0, 1, 0}) + closed_form_irradiance(tris.lights[1], p, {0, 1, 0});
+    for (int c = 0; c < kChannels; ++c) EXPECT_NEAR(halves[c], whole[c], 1e-12 * whole[c]);
+    EXPECT_GT(closed_form_irradiance(tris.lights[0], p, {0, 1, 0})[0], 0);
+  }
 }
 
 // ---- scene files -----------------------------------------------------------------------------------

@@ -17,7 +17,8 @@ struct ErrorReport {
   double combined = 0;  // sqrt(mean over channels of mean sq diff) / (mean over channels of mean B)
 };
 
-// The reference sampled once on a midpoint grid of 2^depth x 2^depth points per patch (area-weighted),
+// The reference sampled once on a midpoint grid of 2^depth x 2^depth points per patch (area-weighted;
+// a triangle patch: the centroids of its 4^depth triangle cells),
 // so that many results can be compared against it cheaply. Depth 8 integrates a piecewise-constant
 // answer exactly wherever its leaves are no deeper than 8, and samples deeper ones.
 class ReferenceSamples {
