@@ -342,9 +342,21 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     }
     if (agree_on_any_error(comm, error)) return kExitInputError;
   } else {
-    const int patches = int(scene.patches.size());
-    loop.state.forest = loop.uniform ? Forest::uniform(patches, scene.settings.grid_depth)
-                                     : Forest::adaptive(patches, scene.settings.max_depth, scene.settings.min_depth);
+    std::vector<Cell> roots;
+    std::vector<double> areas;
+    for (const Patch& p : scene.patches) {
+      roots.push_back(p.shape.is_triangle() ? Cell::triangle : Cell::square);
+      areas.push_back(p.shape.area());
+    }
+    loop.state.forest = loop.uniform ? Forest::uniform(roots, scene.settings.grid_depth)
+                                     : Forest::adaptive(roots, scene.settings.max_depth,
+                                                        start_depths(areas, scene.settings.min_depth));
+    // The starting forest depends on every patch's start depth, so its size is checked once built.
+    if (loop.state.forest.size() > scene.settings.max_nodes &&
+        agree_on_error(comm, scene.path + ": the starting forest has " + std::to_string(loop.state.forest.size()) +
+                                 " nodes, more than max_nodes " + std::to_string(scene.settings.max_nodes) +
+                                 "; lower min_depth or raise max_nodes"))
+      return kExitInputError;
   }
   // What fails now (a full disk, a write error on the root) is seen by one rank while the others wait
   // in a collective: end them all, with this rank's message, rather than let the job hang.

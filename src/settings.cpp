@@ -121,7 +121,9 @@ const std::vector<Setting>& table() {
       integer<&RunSettings::max_depth>("max_depth", 0, 20, "quad-tree depth limit (root = 0)"),
       integer<&RunSettings::min_depth>(
           "min_depth", 0, 8,
-          "adaptive methods: the current layer starts at this depth (every patch pre-split to 4^min_depth cells)"),
+          "adaptive methods: the largest patch's current layer starts at this depth (pre-split to 4^min_depth cells "
+          "before photon 0); every other patch starts at the depth whose cells come closest in area to those, never "
+          "deeper (docs/triangle-elements.md, \"Start depth\")"),
       integer<&RunSettings::max_nodes>("max_nodes", 1, kMaxNodes,
                                        "quad-tree node limit over all patches (also bounds the uniform grid)"),
       real<&RunSettings::roulette_weight>("roulette_weight", 0, true, 1, false,
@@ -306,18 +308,15 @@ std::string check_setting_combination(const RunSettings& s, std::size_t patch_co
   if (!uniform && s.min_depth > s.max_depth)
     return "min_depth " + std::to_string(s.min_depth) + " exceeds max_depth " + std::to_string(s.max_depth) +
            "; lower min_depth or raise max_depth";
-  // Nodes the forest has before the first photon: the full uniform tree down to grid_depth, or the
-  // adaptive tree down to the current layer at min_depth plus its previews.
-  const int full_depth = uniform ? s.grid_depth : std::min(s.min_depth + 1, s.max_depth);
-  double per_patch = 0;
-  for (int d = 0; d <= full_depth; ++d) per_patch += std::pow(4.0, d);
+  // The whole uniform grid exists before the first photon (the adaptive start, which depends on each
+  // patch's size, is checked where the forest is built).
+  if (!uniform) return "";
+  const double per_patch = (std::pow(4.0, s.grid_depth + 1) - 1) / 3;
   const double nodes = per_patch * double(patch_count);
   if (nodes > double(s.max_nodes)) {
     std::ostringstream why;
-    why << (uniform ? "grid_depth " + std::to_string(s.grid_depth) : "min_depth " + std::to_string(s.min_depth))
-        << " needs " << std::llround(nodes) << " nodes for " << patch_count << " patches before the first photon, "
-        << "more than max_nodes " << s.max_nodes << "; lower " << (uniform ? "grid_depth" : "min_depth")
-        << " or raise max_nodes";
+    why << "grid_depth " << s.grid_depth << " needs " << std::llround(nodes) << " nodes for " << patch_count
+        << " patches, more than max_nodes " << s.max_nodes << "; lower grid_depth or raise max_nodes";
     return why.str();
   }
   return "";

@@ -17,7 +17,8 @@ struct ErrorReport {
   double combined = 0;  // sqrt(mean over channels of mean sq diff) / (mean over channels of mean B)
 };
 
-// The reference sampled once on a midpoint grid of 2^depth x 2^depth points per patch (area-weighted),
+// The reference sampled once on a midpoint grid of 2^depth x 2^depth points per patch (area-weighted;
+// a triangle patch: the centroids of its 4^depth triangle cells),
 // so that many results can be compared against it cheaply. Depth 8 integrates a piecewise-constant
 // answer exactly wherever its leaves are no deeper than 8, and samples deeper ones.
 class ReferenceSamples {
@@ -42,8 +43,8 @@ RadiosityField field_of(const Solution& solution, bool interpolate);
 Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& normal);
 // Radiosity of direct light only, unoccluded, from every light: the reference for open-floor.
 RadiosityField closed_form_field(const Scene& scene);
-// The closed form is the exact answer only where light arrives straight from the lights: one patch
-// (a plane cannot light itself) and no sphere. Throws InputError naming `path` otherwise.
+// The closed form is the exact answer only where light arrives straight from the lights: every patch
+// in one plane (a plane cannot light itself) and no sphere. Throws InputError naming `path` otherwise.
 void require_closed_form_exact(const Scene& scene, const std::string& path);
 
 }  // namespace hmcrad
