@@ -37,14 +37,18 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// Photons per second of one single-threaded tracer pass into one tally cell per patch.
-double photons_per_second(const Scene& scene, const Geometry& geometry, std::uint64_t photons, std::uint64_t first) {
+struct Rate {
+  double photons_per_second = 0, rays_per_photon = 0;
+};
+
+// One single-threaded tracer pass into one tally cell per patch.
+Rate trace_rate(const Scene& scene, const Geometry& geometry, std::uint64_t photons, std::uint64_t first) {
   const Tracer tracer(scene, geometry);
   UniformGrid grid(scene, 0);
   TraceStats stats;
   const auto t = Clock::now();
   for (std::uint64_t i = first; i < first + photons; ++i) tracer.trace(i, grid, stats);
-  return double(photons) / seconds_since(t);
+  return {double(photons) / seconds_since(t), double(stats.rays) / double(photons)};
 }
 
 }  // namespace
@@ -81,19 +85,24 @@ int main(int argc, char** argv) {
 
     const Scene scene1 = load_scene(scene1_path);
     const Geometry scene1_geometry(scene1);
-    std::vector<double> rate_mesh, rate_scene1, ratio;
+    std::vector<double> rate_mesh, rate_scene1, ratio, ray_ratio;
     for (int r = 0; r < repeats; ++r) {
       // Alternating, each pass on new photon indices, so neither scene always runs first or warm.
-      const double a = photons_per_second(scene1, scene1_geometry, photons, r * photons);
-      const double b = photons_per_second(mesh, mesh_geometry, photons, r * photons);
-      rate_scene1.push_back(a);
-      rate_mesh.push_back(b);
-      ratio.push_back(b / a);
-      std::printf("repeat %d: scene1 %.3g photons/s, mesh scene %.3g photons/s, ratio %.3f\n", r + 1, a, b, b / a);
+      const Rate a = trace_rate(scene1, scene1_geometry, photons, r * photons);
+      const Rate b = trace_rate(mesh, mesh_geometry, photons, r * photons);
+      rate_scene1.push_back(a.photons_per_second);
+      rate_mesh.push_back(b.photons_per_second);
+      ratio.push_back(b.photons_per_second / a.photons_per_second);
+      ray_ratio.push_back(b.photons_per_second * b.rays_per_photon / (a.photons_per_second * a.rays_per_photon));
+      std::printf("repeat %d: scene1 %.3g photons/s (%.2f rays each), mesh scene %.3g photons/s (%.2f rays each), "
+                  "ratio %.3f, rays/s ratio %.3f\n",
+                  r + 1, a.photons_per_second, a.rays_per_photon, b.photons_per_second, b.rays_per_photon, ratio.back(),
+                  ray_ratio.back());
     }
     std::printf("photons/s per core (median of %d x %llu photons): scene1 %.3g, mesh scene %.3g, ratio %.3f "
                 "(target >= 0.6)\n",
                 repeats, (unsigned long long)photons, median(rate_scene1), median(rate_mesh), median(ratio));
+    std::printf("rays/s ratio (median): %.3f\n", median(ray_ratio));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_mesh: %s\n", e.what());
     return 2;

@@ -6,25 +6,12 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <numeric>
 #include <unordered_map>
 
 namespace hmcrad {
 
 namespace {
-
-struct Vec3Hash {
-  std::size_t operator()(const Vec3& v) const {
-    std::uint64_t h = 1469598103934665603ull;
-    for (double c : {v.x, v.y, v.z}) {
-      std::uint64_t bits;
-      std::memcpy(&bits, &c, sizeof bits);
-      h = (h ^ bits) * 1099511628211ull;
-    }
-    return static_cast<std::size_t>(h ^ (h >> 29));
-  }
-};
 
 // Disjoint sets over faces (union by size, path halving).
 class Groups {
@@ -51,17 +38,26 @@ struct Welded {
   std::vector<std::array<std::uint32_t, 3>> faces;
 };
 
+// Vertex ids by exact position: sort the corners, equal neighbours share an id (sorting measured about
+// 10x faster than a hash map on the 300,000 corners of the office).
 Welded weld(const std::vector<MeshTriangle>& triangles) {
   Welded w;
-  std::unordered_map<Vec3, std::uint32_t, Vec3Hash> id;
-  id.reserve(triangles.size() * 2);
-  auto vertex = [&](const Vec3& p) {
-    const auto [it, fresh] = id.emplace(p, static_cast<std::uint32_t>(w.points.size()));
-    if (fresh) w.points.push_back(p);
-    return it->second;
+  std::vector<std::pair<Vec3, std::uint32_t>> corners;  // position, corner number (3 f + k)
+  corners.reserve(triangles.size() * 3);
+  for (std::size_t f = 0; f < triangles.size(); ++f)
+    for (const Vec3* p : {&triangles[f].a, &triangles[f].b, &triangles[f].c})
+      corners.push_back({*p, static_cast<std::uint32_t>(corners.size())});
+  const auto less = [](const auto& l, const auto& r) {
+    const Vec3 &a = l.first, &b = r.first;
+    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
   };
-  w.faces.reserve(triangles.size());
-  for (const MeshTriangle& t : triangles) w.faces.push_back({vertex(t.a), vertex(t.b), vertex(t.c)});
+  std::sort(corners.begin(), corners.end(), less);
+  w.faces.resize(triangles.size());
+  for (std::size_t i = 0; i < corners.size(); ++i) {
+    if (i == 0 || !(corners[i].first == corners[i - 1].first)) w.points.push_back(corners[i].first);
+    const std::uint32_t c = corners[i].second;
+    w.faces[c / 3][c % 3] = static_cast<std::uint32_t>(w.points.size() - 1);
+  }
   return w;
 }
 
@@ -157,36 +153,40 @@ std::vector<Chart> build_charts(const std::vector<MeshTriangle>& triangles) {
   }
 
   // Join faces across edges that exactly two faces share in opposite directions (a consistently wound
-  // manifold edge), when material and plane agree.
-  std::unordered_map<std::uint64_t, std::size_t> owner;  // directed edge -> face
-  std::unordered_map<std::uint64_t, int> uses;           // undirected edge -> faces
+  // manifold edge), when material and plane agree. Directed edges sorted by (from, to), so an edge's
+  // reverse and its multiplicity are found by binary search.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> directed;  // (from << 32 | to, face)
+  directed.reserve(n * 3);
   for (std::size_t f = 0; f < n; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = w.faces[f][k], b = w.faces[f][(k + 1) % 3];
-      owner[edge_key(a, b)] = f;
-      ++uses[edge_key(std::min(a, b), std::max(a, b))];
-    }
+    for (int k = 0; k < 3; ++k)
+      directed.push_back({edge_key(w.faces[f][k], w.faces[f][(k + 1) % 3]), static_cast<std::uint32_t>(f)});
+  std::sort(directed.begin(), directed.end());
+  const auto range = [&](std::uint64_t key) {
+    return std::equal_range(directed.begin(), directed.end(), std::pair<std::uint64_t, std::uint32_t>{key, 0},
+                            [](const auto& l, const auto& r) { return l.first < r.first; });
+  };
   const double cos_angle = std::cos(kChartAngle);
   Groups groups(n);
   for (std::size_t f = 0; f < n; ++f)
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = w.faces[f][k], b = w.faces[f][(k + 1) % 3];
-      if (a > b || uses[edge_key(a, b)] != 2) continue;  // each undirected edge once; manifold only
-      const auto it = owner.find(edge_key(b, a));
-      if (it == owner.end()) continue;
-      const std::size_t g = it->second;
-      const Vec3 apex = w.points[w.faces[g][0]] + w.points[w.faces[g][1]] + w.points[w.faces[g][2]];
+      if (a > b) continue;  // each undirected edge once, from its a < b direction
+      const auto same = range(edge_key(a, b)), reverse = range(edge_key(b, a));
+      if (same.second - same.first != 1 || reverse.second - reverse.first != 1) continue;  // manifold only
+      const std::size_t g = reverse.first->second;
+      const Vec3 centroid = (w.points[w.faces[g][0]] + w.points[w.faces[g][1]] + w.points[w.faces[g][2]]) / 3;
       if (triangles[f].material == triangles[g].material && dot(normal[f], normal[g]) >= cos_angle &&
-          std::abs(dot(normal[f], apex / 3 - w.points[a])) <= tolerance)
+          std::abs(dot(normal[f], centroid - w.points[a])) <= tolerance)
         groups.unite(f, g);
     }
 
-  std::unordered_map<std::size_t, std::size_t> slot;  // group root -> index in `members`
+  constexpr std::size_t kNone = ~std::size_t(0);
+  std::vector<std::size_t> slot(n, kNone);  // group root -> index in `members`
   std::vector<std::vector<std::size_t>> members;
   for (std::size_t f = 0; f < n; ++f) {
-    const auto [it, fresh] = slot.emplace(groups.find(f), members.size());
-    if (fresh) members.emplace_back();
-    members[it->second].push_back(f);
+    std::size_t& s = slot[groups.find(f)];
+    if (s == kNone) s = members.size(), members.emplace_back();
+    members[s].push_back(f);
   }
 
   std::vector<Chart> charts;

@@ -461,10 +461,11 @@ class Reader {
       for (const MeshMaterial& m : data.materials) names.push_back(m.name);
       const std::vector<std::string_view> valid(names.begin(), names.end());
       for (auto&& [key, value] : *table) {
-        const auto it = std::find(names.begin(), names.end(), key.str());
-        if (it == names.end())
+        if (std::find(names.begin(), names.end(), key.str()) == names.end())
           fail(key.source(), "materials in " + section + ": the mesh file has no material '" + std::string(key.str()) + "'" + suggestion(key.str(), valid));
-        rho[it - names.begin()] = reflectance(value, "materials." + std::string(key.str()) + " in " + section);
+        const Rgb r = reflectance(value, "materials." + std::string(key.str()) + " in " + section);
+        for (std::size_t m = 0; m < names.size(); ++m)  // a name may be given to several materials (glTF)
+          if (names[m] == key.str()) rho[m] = r;
       }
     }
     std::vector<bool> used(data.materials.size(), false);

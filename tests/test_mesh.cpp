@@ -200,6 +200,7 @@ TEST(MeshSection, MaterialsFromTheFileAndOverrides) {
   EXPECT_EQ(from_file.mesh_files.size(), 2u);                      // the OBJ and its MTL
 
   const Scene overridden = parse_scene(base + "materials = { yellow = [0.1, 0.2, 0.3] }\n", "s.toml");
+  EXPECT_EQ(overridden.patches.size(), from_file.patches.size());
   EXPECT_EQ(overridden.patches[0].reflectance, Rgb(0.8, 0.8, 0.8));
   EXPECT_EQ(overridden.patches[1].reflectance, Rgb(0.1, 0.2, 0.3));
 }
