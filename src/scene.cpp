@@ -413,13 +413,6 @@ class Reader {
     for (const MeshTriangle& tri : data.triangles) total_area += 0.5 * length(cross(tri.b - tri.a, tri.c - tri.a));
 
     const std::vector<Chart> charts = build_charts(data.triangles);
-    std::size_t triangles_left = 0;
-    for (const Chart& c : charts) triangles_left += c.shape.is_triangle() && c.faces == 1;
-    if (triangles_left)
-      fail(file_node.source(), "file in " + section + ": " + path + ": " + std::to_string(triangles_left) + " of " +
-                                   std::to_string(data.triangles.size()) +
-                                   " triangles do not merge into parallelograms, and triangle elements are not "
-                                   "supported yet; only meshes of flat parallelogram pieces run");
     for (std::size_t i = 0; i < charts.size(); ++i) {
       const Chart& c = charts[i];
       const MeshMaterial& m = data.materials[c.material];
