@@ -29,4 +29,7 @@ render scene1 scene1-interpolated --interpolate
 render scene2 scene2-interpolated --interpolate
 # The scene camera does not frame the caustic: this view looks down at it and the sphere's shadow.
 render scene1 scene1-caustic --interpolate --eye 2.5 3.8 4.9 --look-at 3.4 0 3.0
+# A real model nobody here wrote: assimp's 2CylinderEngine glTF (110,336 triangle elements) in a lit room.
+"$hmcrad" run config/engine.toml --photons 1000000 --out "$work/engine.h5" --force -q "$@"
+render engine engine-interpolated --interpolate
 du -ch docs/images/*.png | tail -1 | sed 's/^/make-images: docs\/images total /' >&2
