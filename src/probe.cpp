@@ -136,20 +136,25 @@ std::vector<ProbePoint> read_points_csv(const std::string& path) {
 
 // ---- probing --------------------------------------------------------------------------------------
 
+PatchPoint locate_point(const Scene& scene, const ProbePoint& p, const std::string& file) {
+  const std::optional<PatchPoint> where = find_patch(scene, p.point);
+  if (!where) {
+    char xyz[128];
+    std::snprintf(xyz, sizeof xyz, "(%.9g, %.9g, %.9g)", p.point.x, p.point.y, p.point.z);
+    throw InputError(located(file, p.line, 0, std::string("the point ") + xyz + " lies on no patch (within " +
+                                                  "0.1 mm of a patch's plane and inside it)"));
+  }
+  return *where;
+}
+
 std::vector<ProbeSample> probe(const Solution& solution, const std::vector<ProbePoint>& points, bool interpolate,
                                const std::string& file) {
   std::vector<ProbeSample> out;
   out.reserve(points.size());
   for (const ProbePoint& p : points) {
-    const std::optional<PatchPoint> where = find_patch(solution.scene(), p.point);
-    if (!where) {
-      char xyz[128];
-      std::snprintf(xyz, sizeof xyz, "(%.9g, %.9g, %.9g)", p.point.x, p.point.y, p.point.z);
-      throw InputError(located(file, p.line, 0, std::string("the point ") + xyz + " lies on no patch (within " +
-                                                    "0.1 mm of a patch's plane and inside it)"));
-    }
-    const Rgb e = solution.irradiance(where->patch, where->s, where->t, interpolate);
-    out.push_back({p.point, *where, e, solution.scene().patches[where->patch].reflectance * e});
+    const PatchPoint where = locate_point(solution.scene(), p, file);
+    const Rgb e = solution.irradiance(where.patch, where.s, where.t, interpolate);
+    out.push_back({p.point, where, e, solution.scene().patches[where.patch].reflectance * e});
   }
   return out;
 }

@@ -36,6 +36,9 @@ struct ProbePoint {
 // a missing file or column, a short line or a field that is not a finite number.
 std::vector<ProbePoint> read_points_csv(const std::string& path);
 
+// The patch a CSV point lies on; throws InputError("FILE:LINE: ...") when it lies on none.
+PatchPoint locate_point(const Scene& scene, const ProbePoint& point, const std::string& file);
+
 struct ProbeSample {
   Vec3 point;
   PatchPoint where;

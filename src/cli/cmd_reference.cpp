@@ -1,12 +1,18 @@
 // hmcrad reference SCENE.toml: a fine uniform-grid solution with many photons, cached, with its own noise
-// estimated from two independent halves.
+// estimated from two independent halves; with --points, irradiance at world points by backward path
+// tracing (point_reference.hpp), each with its standard error.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 
 #include "commands.hpp"
 #include "hmcrad/comm.hpp"
+#include "hmcrad/errors.hpp"
 #include "hmcrad/evaluate.hpp"
+#include "hmcrad/point_reference.hpp"
+#include "hmcrad/probe.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/run.hpp"
 
@@ -19,6 +25,9 @@ struct ReferenceArgs {
   int depth = 7;
   std::uint64_t photons = 50000000, seed = 1000001;
   bool force = false, quiet = false;
+  std::string points;                 // --points: the point reference instead of a grid
+  std::uint64_t paths = 4096;         // per point
+  unsigned threads = 0;               // 0: all cores
 };
 
 std::string reference_path(const ReferenceArgs& a) {
@@ -87,6 +96,70 @@ int make_reference(const ReferenceArgs& a, int* argc, char*** argv) {
   return 0;
 }
 
+// The table: probe's columns, then the standard errors of E and the paths per point.
+std::string point_csv(const Scene& scene, const std::vector<ProbePoint>& points, const std::vector<ReferencePoint>& on,
+                      const std::vector<PointEstimate>& estimates) {
+  std::string out = "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths\n";
+  char buf[64];
+  auto number = [&](double v) {
+    std::snprintf(buf, sizeof buf, "%.17g,", v);
+    out += buf;
+  };
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Patch& patch = scene.patches[on[i].patch];
+    for (int k = 0; k < 3; ++k) number(points[i].point[k]);
+    out += patch.name + ",";
+    const PointEstimate& e = estimates[i];
+    for (int c = 0; c < kChannels; ++c) number(e.irradiance[c]);
+    for (int c = 0; c < kChannels; ++c) number(patch.reflectance[c] * e.irradiance[c]);
+    for (int c = 0; c < kChannels; ++c) number(e.std_error[c]);
+    out += std::to_string(e.paths) + "\n";
+  }
+  return out;
+}
+
+// Written to OUT.tmp and renamed, so a failed or stopped run leaves no partial table.
+void write_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+    f << text;
+    f.close();
+    if (!f) throw std::runtime_error("writing " + tmp + " failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+int make_point_reference(const ReferenceArgs& a) {
+  if (!a.out.empty() && std::filesystem::exists(a.out) && !a.force)
+    throw InputError(a.out + ": exists; pass --force to replace it or choose another --out");
+  const Scene scene = load_scene(a.scene);
+  const std::vector<ProbePoint> points = read_points_csv(a.points);
+  std::vector<ReferencePoint> on;
+  for (const ProbePoint& p : points) {
+    const PatchPoint where = locate_point(scene, p, a.points);
+    on.push_back({where.patch, scene.patches[where.patch].shape.point(where.s, where.t)});
+  }
+  enable_ftz_daz();
+  const Geometry geometry(scene);
+  const PathTracer tracer(scene, geometry);
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<PointEstimate> estimates = estimate_points(tracer, on, a.seed, a.paths, a.threads);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::string table = point_csv(scene, points, on, estimates);
+  if (a.out.empty()) {
+    std::fwrite(table.data(), 1, table.size(), stdout);
+    if (std::fflush(stdout) != 0) return 1;
+  } else {
+    write_atomically(a.out, table);
+  }
+  if (!a.quiet)
+    std::fprintf(stderr, "hmcrad: point reference: %zu points x %llu paths in %.1f s%s%s\n", points.size(),
+                 (unsigned long long)a.paths, seconds, a.out.empty() ? "" : ", wrote ", a.out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_reference(CLI::App& app, Action& action, int* argc, char*** argv) {
@@ -94,19 +167,33 @@ void add_reference(CLI::App& app, Action& action, int* argc, char*** argv) {
   CLI::App* cmd = app.add_subcommand("reference",
                                      "A fine uniform-grid reference solution (cached), with its noise estimated.");
   cmd->add_option("scene", args->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--depth,-d", args->depth, "Grid depth: 2^D x 2^D cells per patch")->check(CLI::Range(1, 10))->capture_default_str();
-  cmd->add_option("--photons,-n", args->photons, "Photons in total (two independent halves)")
+  CLI::Option* depth = cmd->add_option("--depth,-d", args->depth, "Grid depth: 2^D x 2^D cells per patch")->check(CLI::Range(1, 10))->capture_default_str();
+  CLI::Option* photons = cmd->add_option("--photons,-n", args->photons, "Photons in total (two independent halves)")
       ->check(CLI::Range(std::uint64_t(2), std::uint64_t(1) << 50))
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the first half (the second uses seed + 1)")->capture_default_str();
   cmd->add_option("--cache", args->cache, "Folder of cached references")->capture_default_str();
-  cmd->add_option("--out,-o", args->out, "Reference file (default: CACHE/SCENE-dD-nN.h5)");
+  cmd->add_option("--out,-o", args->out, "Reference file (default: CACHE/SCENE-dD-nN.h5); with --points the CSV table (default stdout)");
   cmd->add_flag("--force", args->force, "Remake a cached reference");
   cmd->add_flag("--quiet,-q", args->quiet, "No progress output");
-  cmd->footer("Run on all cores with mpirun. Its discretisation error can be bounded by comparing depth D with\n"
-              "D + 1: hmcrad error REF_D.h5 --reference REF_D+1.h5 (README, 'Reference solutions').");
+  cmd->add_option("--points,-p", args->points,
+                  "CSV of world points (x, y, z columns, as for probe): irradiance there by backward path "
+                  "tracing with next-event estimation, with standard errors, instead of a grid")
+      ->check(CLI::ExistingFile)
+      ->excludes(depth)
+      ->excludes(photons);
+  cmd->add_option("--paths", args->paths, "With --points: paths per point")
+      ->check(CLI::Range(std::uint64_t(2), std::uint64_t(1) << 32))
+      ->capture_default_str();
+  cmd->add_option("--threads", args->threads, "With --points: threads (0: all cores)")->capture_default_str();
+  cmd->footer("Grid: run on all cores with mpirun. Its discretisation error can be bounded by comparing depth D with\n"
+              "D + 1: hmcrad error REF_D.h5 --reference REF_D+1.h5 (README, 'Reference solutions').\n"
+              "Points: one process, all cores by threads; --out is the CSV (default stdout), columns\n"
+              "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths (docs/point-reference.md).");
   cmd->callback([&action, args, argc, argv] {
-    action = [args, argc, argv]() -> int { return make_reference(*args, argc, argv); };
+    action = [args, argc, argv]() -> int {
+      return args->points.empty() ? make_reference(*args, argc, argv) : make_point_reference(*args);
+    };
   });
 }
 
