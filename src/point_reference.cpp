@@ -192,6 +192,22 @@ PointEstimate PathTracer::estimate(int patch, const Vec3& point, std::uint64_t s
   return out;
 }
 
+std::vector<AreaPoint> area_uniform_points(const Scene& scene, std::size_t count, std::uint64_t seed) {
+  double total = 0;
+  for (const Patch& p : scene.patches) total += p.shape.area();
+  std::vector<AreaPoint> out;
+  for (std::size_t k = 0; k < scene.patches.size(); ++k) {
+    const Shape& shape = scene.patches[k].shape;
+    const std::size_t n = std::max<std::size_t>(1, std::size_t(std::llround(double(count) * shape.area() / total)));
+    PhotonRng rng(seed, k);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double s = rng.uniform(), t = rng.uniform();
+      out.push_back({{int(k), uniform_point(shape, s, t)}, shape.area() / double(n)});
+    }
+  }
+  return out;
+}
+
 std::vector<PointEstimate> estimate_points(const PathTracer& tracer, const std::vector<ReferencePoint>& points,
                                            std::uint64_t seed, std::uint64_t paths, unsigned threads) {
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());

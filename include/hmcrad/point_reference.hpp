@@ -59,6 +59,15 @@ struct ReferencePoint {
   Vec3 point;  // on the patch
 };
 
+// About `count` area-uniform points over the diffuse patches, stratified by patch: patch p gets
+// max(1, round(count A_p / A)) points, uniform on it, from Philox(seed, p); each stands for the area
+// A_p / (its patch's count), the weight of an area-weighted RMS over the points.
+struct AreaPoint {
+  ReferencePoint at;
+  double area = 0;
+};
+std::vector<AreaPoint> area_uniform_points(const Scene& scene, std::size_t count, std::uint64_t seed);
+
 // Every point with `paths` paths, point i on stream i, on `threads` threads (0: all cores).
 std::vector<PointEstimate> estimate_points(const PathTracer& tracer, const std::vector<ReferencePoint>& points,
                                            std::uint64_t seed, std::uint64_t paths, unsigned threads = 0);

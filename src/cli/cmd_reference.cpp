@@ -1,6 +1,7 @@
 // hmcrad reference SCENE.toml: a fine uniform-grid solution with many photons, cached, with its own noise
 // estimated from two independent halves; with --points, irradiance at world points by backward path
 // tracing (point_reference.hpp), each with its standard error.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -26,6 +27,8 @@ struct ReferenceArgs {
   std::uint64_t photons = 50000000, seed = 1000001;
   bool force = false, quiet = false;
   std::string points;                 // --points: the point reference instead of a grid
+  std::size_t area_points = 0;        // --area-points: that many area-uniform points instead of a file
+  std::uint64_t point_seed = 1;       // of the area-uniform points
   std::uint64_t paths = 4096;         // per point
   unsigned threads = 0;               // 0: all cores
 };
@@ -96,24 +99,27 @@ int make_reference(const ReferenceArgs& a, int* argc, char*** argv) {
   return 0;
 }
 
-// The table: probe's columns, then the standard errors of E and the paths per point.
-std::string point_csv(const Scene& scene, const std::vector<ProbePoint>& points, const std::vector<ReferencePoint>& on,
+// The table: probe's columns, then the standard errors of E, the paths per point and the area each
+// point stands for (0 for points given by a file).
+std::string point_csv(const Scene& scene, const std::vector<AreaPoint>& points,
                       const std::vector<PointEstimate>& estimates) {
-  std::string out = "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths\n";
+  std::string out = "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths,area\n";
   char buf[64];
   auto number = [&](double v) {
     std::snprintf(buf, sizeof buf, "%.17g,", v);
     out += buf;
   };
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Patch& patch = scene.patches[on[i].patch];
-    for (int k = 0; k < 3; ++k) number(points[i].point[k]);
+    const Patch& patch = scene.patches[points[i].at.patch];
+    for (int k = 0; k < 3; ++k) number(points[i].at.point[k]);
     out += patch.name + ",";
     const PointEstimate& e = estimates[i];
     for (int c = 0; c < kChannels; ++c) number(e.irradiance[c]);
     for (int c = 0; c < kChannels; ++c) number(patch.reflectance[c] * e.irradiance[c]);
     for (int c = 0; c < kChannels; ++c) number(e.std_error[c]);
-    out += std::to_string(e.paths) + "\n";
+    out += std::to_string(e.paths) + ",";
+    std::snprintf(buf, sizeof buf, "%.17g\n", points[i].area);
+    out += buf;
   }
   return out;
 }
@@ -135,11 +141,22 @@ int make_point_reference(const ReferenceArgs& a) {
   if (!a.out.empty() && std::filesystem::exists(a.out) && !a.force)
     throw InputError(a.out + ": exists; pass --force to replace it or choose another --out");
   const Scene scene = load_scene(a.scene);
-  const std::vector<ProbePoint> points = read_points_csv(a.points);
+  std::vector<AreaPoint> points;
+  if (a.area_points > 0) {
+    points = area_uniform_points(scene, a.area_points, a.point_seed);
+  } else {
+    for (const ProbePoint& p : read_points_csv(a.points)) {
+      const PatchPoint where = locate_point(scene, p, a.points);
+      // The given point, not its projection: the table's x, y, z are the file's.
+      points.push_back({{where.patch, p.point}, 0.0});
+    }
+  }
   std::vector<ReferencePoint> on;
-  for (const ProbePoint& p : points) {
-    const PatchPoint where = locate_point(scene, p, a.points);
-    on.push_back({where.patch, scene.patches[where.patch].shape.point(where.s, where.t)});
+  for (const AreaPoint& p : points) {
+    const Shape& shape = scene.patches[p.at.patch].shape;
+    double s, t;
+    parallelogram_coordinates(shape, p.at.point, s, t);
+    on.push_back({p.at.patch, shape.point(std::clamp(s, 0.0, 1.0), std::clamp(t, 0.0, 1.0))});
   }
   enable_ftz_daz();
   const Geometry geometry(scene);
@@ -147,7 +164,7 @@ int make_point_reference(const ReferenceArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   const std::vector<PointEstimate> estimates = estimate_points(tracer, on, a.seed, a.paths, a.threads);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const std::string table = point_csv(scene, points, on, estimates);
+  const std::string table = point_csv(scene, points, estimates);
   if (a.out.empty()) {
     std::fwrite(table.data(), 1, table.size(), stdout);
     if (std::fflush(stdout) != 0) return 1;
@@ -182,6 +199,13 @@ void add_reference(CLI::App& app, Action& action, int* argc, char*** argv) {
       ->check(CLI::ExistingFile)
       ->excludes(depth)
       ->excludes(photons);
+  cmd->add_option("--area-points", args->area_points,
+                  "Instead of --points: about N area-uniform points over the patches, stratified by patch "
+                  "(the 'area' column weighs them)")
+      ->excludes(depth)
+      ->excludes(photons)
+      ->excludes("--points");
+  cmd->add_option("--point-seed", args->point_seed, "With --area-points: the points' seed")->capture_default_str();
   cmd->add_option("--paths", args->paths, "With --points: paths per point")
       ->check(CLI::Range(std::uint64_t(2), std::uint64_t(1) << 32))
       ->capture_default_str();
@@ -189,10 +213,11 @@ void add_reference(CLI::App& app, Action& action, int* argc, char*** argv) {
   cmd->footer("Grid: run on all cores with mpirun. Its discretisation error can be bounded by comparing depth D with\n"
               "D + 1: hmcrad error REF_D.h5 --reference REF_D+1.h5 (README, 'Reference solutions').\n"
               "Points: one process, all cores by threads; --out is the CSV (default stdout), columns\n"
-              "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths (docs/point-reference.md).");
+              "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths,area (docs/point-reference.md).");
   cmd->callback([&action, args, argc, argv] {
     action = [args, argc, argv]() -> int {
-      return args->points.empty() ? make_reference(*args, argc, argv) : make_point_reference(*args);
+      const bool points = !args->points.empty() || args->area_points > 0;
+      return points ? make_point_reference(*args) : make_reference(*args, argc, argv);
     };
   });
 }

@@ -5,8 +5,8 @@ cd "$WORK"
 
 printf 'x,y,z\n0,0,0\n1.5,0,-1.2\n-0.3,0,1.9\n' > pts.csv
 "$HMCRAD" reference "$SRC/config/open-floor.toml" --points pts.csv --paths 500 --threads 1 --out a.csv -q
-check "the table has probe's columns, then standard errors and paths" \
-  test "$(head -1 a.csv)" = "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths"
+check "the table has probe's columns, then standard errors, paths and area" \
+  test "$(head -1 a.csv)" = "x,y,z,patch,E_r,E_g,E_b,B_r,B_g,B_b,E_se_r,E_se_g,E_se_b,paths,area"
 check "one row per point" test "$(wc -l < a.csv)" -eq 4
 check "every point has a positive irradiance and standard error" \
   awk -F, 'NR > 1 && !($5 > 0 && $11 > 0 && $14 == 500) { bad = 1 } END { exit bad }' a.csv
@@ -16,6 +16,13 @@ check "the centre is brighter than near the edge" awk -F, 'NR == 2 { c = $5 } NR
 check "threads do not change the table" cmp -s a.csv b.csv
 "$HMCRAD" reference "$SRC/config/open-floor.toml" --points pts.csv --paths 500 --seed 7 -q > c.csv
 check "... and the comparison could see a difference (another seed)" bash -c "! cmp -s a.csv c.csv"
+
+"$HMCRAD" reference "$SRC/config/scene1.toml" --area-points 40 --paths 50 --out area.csv -q
+check "--area-points: about that many points" bash -c "n=\$((\$(wc -l < area.csv) - 1)); ((n >= 35 && n <= 50))"
+check "... whose areas add up to the scene's diffuse area (5 m room, 5 box faces: 130 + 7 m^2)" \
+  awk -F, 'NR > 1 { a += $15 } END { exit !(a > 136.999 && a < 137.001) }' area.csv
+"$HMCRAD" run "$SRC/config/scene1.toml" --photons 20000 --out r.h5 -q >/dev/null
+check "... and probe reads the table as its points" bash -c "\"$HMCRAD\" probe r.h5 --points area.csv | wc -l | grep -qx \$(wc -l < area.csv)"
 
 cp a.csv before.csv
 set +e
