@@ -32,7 +32,9 @@
 #include <vector>
 
 #include "hmcrad/geometry.hpp"
+#include "hmcrad/comm.hpp"
 #include "hmcrad/refine.hpp"
+#include "hmcrad/run.hpp"
 #include "hmcrad/run_state.hpp"
 #include "hmcrad/tally.hpp"
 #include "hmcrad/transport.hpp"
@@ -118,25 +120,30 @@ double bare_pass(const Geometry& geometry, const Scene& scene, const std::vector
 
 // ---- the adaptive forest ------------------------------------------------------------------------------------
 
-// The forest a run of scene1 grows in `photons` photons: the run's epoch loop on one rank (epoch_end,
-// TallySink, EpochTally::add_to, decide_splits, Forest::split), untimed.
+// The forest a run of scene1 grows in `photons` photons: the run's epochs on one rank (epoch_end,
+// TallySink, the library's close_epoch), untimed.
 Forest grow_adaptive_forest(const Scene& scene, const Tracer& tracer, std::uint64_t photons) {
-  Forest forest =
+  RunState state;
+  state.forest =
       Forest::adaptive(static_cast<int>(scene.patches.size()), scene.settings.max_depth, scene.settings.min_depth);
+  state.statistics.resize(state.forest.size());
   const Criterion criterion = parse_criterion(scene.settings.method, scene.settings);
-  RefineReport report;
+  const Comm one_rank;
   EpochTally tally;
-  TraceStats stats;
   for (std::uint64_t done = 0; done < photons;) {
     const std::uint64_t end = epoch_end(done, photons, scene.settings.epoch_photons);
-    tally.reset(forest.size());
-    TallySink sink(forest, tally);
-    for (std::uint64_t i = done; i < end; ++i) tracer.trace(i, sink, stats);
-    tally.add_to(forest);
-    for (NodeId id : decide_splits(forest, criterion, end, scene.settings.max_nodes, report)) forest.split(id, end);
+    tally.reset(state.forest.size());
+    TallySink sink(state.forest, tally);
+    ExactStats stats;
+    for (std::uint64_t i = done; i < end; ++i) {
+      TraceStats photon;
+      tracer.trace(i, sink, photon);
+      stats.add(photon);
+    }
+    close_epoch(one_rank, state, tally, stats, &criterion, scene.settings.max_nodes, end);
     done = end;
   }
-  return forest;
+  return state.forest;
 }
 
 std::string depth_histogram(const Forest& forest) {

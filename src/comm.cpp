@@ -4,19 +4,35 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <string>
 
 namespace hmcrad {
+
+// Open MPI's mpirun sets OMPI_COMM_WORLD_SIZE; MPICH's hydra and srun with PMI-1/2 set PMI_SIZE; PMIx
+// launchers (srun --mpi=pmix, prterun) set PMIX_RANK; a process inside a Slurm job step has
+// SLURM_PROCID. HMCRAD_MPI=1 forces MPI on (a launcher this list misses), HMCRAD_MPI=0 off.
+bool Comm::launched_by_mpi() {
+  if (const char* force = std::getenv("HMCRAD_MPI")) return std::string(force) != "0";
+  for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMI_RANK", "PMIX_RANK", "SLURM_PROCID"})
+    if (std::getenv(var)) return true;
+  return false;
+}
 
 Comm::Comm(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);
-  if (!initialised) MPI_Init(argc, argv);
+  if (!initialised && !launched_by_mpi()) return;  // one rank, no MPI
+  if (!initialised) {
+    MPI_Init(argc, argv);
+    owns_mpi_ = true;
+  }
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
 Comm::~Comm() {
   int finalised = 0;
+  if (!owns_mpi_) return;
   MPI_Finalized(&finalised);
   if (!finalised) MPI_Finalize();
 }

@@ -30,9 +30,33 @@ double clamp_unit(double x) {
 
 }  // namespace
 
+NodeId Forest::push(const Node& n) {
+  const auto id = static_cast<NodeId>(first_child_.size());
+  parent_.push_back(n.parent);
+  first_child_.push_back(n.first_child);
+  patch_.push_back(n.patch);
+  depth_.push_back(n.depth);
+  role_.push_back(n.role);
+  ix_.push_back(n.ix);
+  iy_.push_back(n.iy);
+  start_photon_.push_back(n.start_photon);
+  return id;
+}
+
+Node Forest::node(NodeId id) const {
+  return Node{parent_[id], first_child_[id], patch_[id], depth_[id], role_[id], ix_[id], iy_[id], start_photon_[id]};
+}
+
+std::vector<Node> Forest::nodes() const {
+  std::vector<Node> out;
+  out.reserve(size());
+  for (NodeId id = 0; id < static_cast<NodeId>(size()); ++id) out.push_back(node(id));
+  return out;
+}
+
 NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) {
-  const NodeId first = static_cast<NodeId>(nodes_.size());
-  const Node p = nodes_[parent];  // copy: push_back below may reallocate
+  const NodeId first = static_cast<NodeId>(size());
+  const Node p = node(parent);
   for (int c = 0; c < 4; ++c) {
     Node child;
     child.parent = parent;
@@ -42,10 +66,9 @@ NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) 
     child.ix = 2 * p.ix + std::uint32_t(c & 1);
     child.iy = 2 * p.iy + std::uint32_t(c >> 1);
     child.start_photon = photon_now;
-    nodes_.push_back(child);
+    push(child);
   }
-  nodes_[parent].first_child = first;
-  nodes_[parent].preview_base = nodes_[parent].hits;
+  first_child_[parent] = first;
   return first;
 }
 
@@ -54,10 +77,8 @@ Forest Forest::adaptive(int patch_count, int max_depth, int min_depth) {
   if (patch_count < 0) throw std::invalid_argument("negative patch count");
   Forest f;
   f.max_depth_ = max_depth;
-  f.nodes_.reserve(std::size_t(patch_count) * 5);
   for (int p = 0; p < patch_count; ++p) {
-    const NodeId root = static_cast<NodeId>(f.nodes_.size());
-    f.nodes_.push_back(make_root(p));
+    const NodeId root = f.push(make_root(p));
     f.roots_.push_back(root);
     if (max_depth > 0) f.add_children(root, Role::preview, 0);
   }
@@ -73,13 +94,12 @@ Forest Forest::uniform(int patch_count, int depth) {
   Forest f;
   f.max_depth_ = depth;
   for (int p = 0; p < patch_count; ++p) {
-    const NodeId root = static_cast<NodeId>(f.nodes_.size());
-    f.nodes_.push_back(make_root(p));
+    const NodeId root = f.push(make_root(p));
     f.roots_.push_back(root);
     // Breadth first: the ids of a patch's nodes are ordered by depth.
-    for (NodeId id = root; id < static_cast<NodeId>(f.nodes_.size()); ++id) {
-      if (f.nodes_[id].depth == depth) continue;
-      f.nodes_[id].role = Role::interior;
+    for (NodeId id = root; id < static_cast<NodeId>(f.size()); ++id) {
+      if (f.depth_[id] == depth) continue;
+      f.role_[id] = Role::interior;
       f.add_children(id, Role::current, 0);
     }
   }
@@ -98,57 +118,42 @@ NodeId Forest::locate(int patch, double s, double t) const {
   const std::uint32_t S = std::min(static_cast<std::uint32_t>(clamp_unit(s) * 0x1p30), kTop);
   const std::uint32_t T = std::min(static_cast<std::uint32_t>(clamp_unit(t) * 0x1p30), kTop);
   NodeId id = roots_.at(patch);
-  for (int bit = kMaxTreeDepth - 1; nodes_[id].has_children(); --bit)
-    id = nodes_[id].first_child + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
+  for (int bit = kMaxTreeDepth - 1; first_child_[id] != kNoNode; --bit)
+    id = first_child_[id] + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
   return id;
 }
 
-void Forest::add(NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq) {
-  for (; id != kNoNode; id = nodes_[id].parent) {
-    Node& n = nodes_[id];
-    n.hits += hits;
-    n.weight += weight;
-    n.weight_sq += weight_sq;
-  }
-}
-
 void Forest::split(NodeId id, std::uint64_t photon_now) {
-  if (id < 0 || std::size_t(id) >= nodes_.size())
+  if (id < 0 || std::size_t(id) >= size())
     throw std::logic_error("split: node " + std::to_string(id) + " does not exist");
-  if (nodes_[id].role != Role::current)
+  if (role_[id] != Role::current)
     throw std::logic_error("split: node " + std::to_string(id) + " is not current");
-  if (!nodes_[id].has_children())
+  if (!has_children(id))
     throw std::logic_error("split: current node " + std::to_string(id) +
                            " has no previews (it is at the depth limit)");
-  nodes_[id].role = Role::interior;
-  const NodeId first = nodes_[id].first_child;
+  role_[id] = Role::interior;
+  const NodeId first = first_child_[id];
   for (NodeId child = first; child < first + 4; ++child) {
-    // The previews keep what they collected: it is already a valid estimate of their own radiosity.
-    nodes_[child].role = Role::current;
-    nodes_[child].preview_base = nodes_[child].hits;
-    nodes_[child].next_stage = 0;
-    if (nodes_[child].depth < max_depth_) add_children(child, Role::preview, photon_now);
+    role_[child] = Role::current;
+    if (depth_[child] < max_depth_) add_children(child, Role::preview, photon_now);
   }
 }
 
 std::size_t Forest::split_cost(NodeId id) const {
-  const Node& n = nodes_[id];
-  if (n.role != Role::current || !n.has_children()) return 0;
-  return n.depth + 1 < max_depth_ ? 16 : 0;
+  if (role_[id] != Role::current || !has_children(id)) return 0;
+  return depth_[id] + 1 < max_depth_ ? 16 : 0;
 }
-
-void Forest::set_next_stage(NodeId id, std::uint32_t next_stage) { nodes_[id].next_stage = next_stage; }
 
 std::vector<NodeId> Forest::current_nodes() const {
   std::vector<NodeId> out;
-  for (std::size_t i = 0; i < nodes_.size(); ++i)
-    if (nodes_[i].role == Role::current) out.push_back(static_cast<NodeId>(i));
+  for (std::size_t i = 0; i < size(); ++i)
+    if (role_[i] == Role::current) out.push_back(static_cast<NodeId>(i));
   return out;
 }
 
 std::vector<std::uint64_t> Forest::nodes_per_depth() const {
   std::vector<std::uint64_t> out(std::size_t(max_depth_) + 1, 0);
-  for (const Node& n : nodes_) ++out[n.depth];
+  for (std::uint8_t d : depth_) ++out[d];
   return out;
 }
 
@@ -175,13 +180,10 @@ void check_fields(const std::vector<Node>& nodes, NodeId id, int patch_count, in
   if (n.parent != kNoNode && (n.parent < 0 || n.parent >= count)) corrupt(id, "parent id out of range");
   if (n.has_children() && (n.first_child <= id || n.first_child > count - 4))
     corrupt(id, "first_child " + std::to_string(n.first_child) + " out of range");
-  if (n.preview_base > n.hits) corrupt(id, "preview_base exceeds hits");
-  if (!is_finite(Vec3(n.weight[0], n.weight[1], n.weight[2])) ||
-      !is_finite(Vec3(n.weight_sq[0], n.weight_sq[1], n.weight_sq[2])))
-    corrupt(id, "non-finite weight");
 }
 
-// A node and its four children agree on geometry, start, roles and hit sums.
+// A node and its four children agree on geometry, start and roles (the hit sums are the statistics'
+// to check, see NodeStatistics::check).
 void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
   const Node& n = nodes[id];
   if (!n.has_children()) {
@@ -191,7 +193,6 @@ void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
     return;
   }
   if (n.role == Role::preview) corrupt(id, "preview node has children");
-  std::uint64_t child_hits = 0;
   for (int c = 0; c < 4; ++c) {
     const NodeId cid = n.first_child + c;
     const Node& ch = nodes[cid];
@@ -206,16 +207,12 @@ void check_children(const std::vector<Node>& nodes, NodeId id, int max_depth) {
     if (!ok_role)
       corrupt(id, which + " has the wrong role below " +
                       (n.role == Role::current ? "a current" : "an interior") + " node");
-    child_hits += ch.hits;
   }
-  if (child_hits != n.hits - n.preview_base)
-    corrupt(id, "children hold " + std::to_string(child_hits) +
-                    " hits, expected hits - preview_base = " + std::to_string(n.hits - n.preview_base));
 }
 
 }  // namespace
 
-Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_depth) {
+Forest Forest::from_nodes(const std::vector<Node>& nodes, int patch_count, int max_depth) {
   if (max_depth < 0 || max_depth > kMaxTreeDepth)
     throw std::runtime_error("corrupt quad-tree: bad max_depth");
   if (patch_count < 0) throw std::runtime_error("corrupt quad-tree: negative patch count");
@@ -250,7 +247,7 @@ Forest Forest::from_nodes(std::vector<Node> nodes, int patch_count, int max_dept
   for (int p = 0; p < patch_count; ++p)
     if (area[p] != std::uint64_t(1) << (2 * max_depth))
       throw std::runtime_error("corrupt quad-tree: current nodes do not tile patch " + std::to_string(p));
-  f.nodes_ = std::move(nodes);
+  for (const Node& n : nodes) f.push(n);
   return f;
 }
 

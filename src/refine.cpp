@@ -104,11 +104,11 @@ namespace {
 // A preview child covers a quarter of its parent: the share it should get where nothing changes.
 constexpr double kChildShare = 0.25;
 
-bool count_differs(const Forest& forest, const Node& n, double threshold) {
-  const std::uint64_t since = n.hits - n.preview_base;  // == the children's hits, summed
+bool count_differs(const NodeStatistics& st, NodeId id, NodeId first, double threshold) {
+  const std::uint64_t since = st.hits[id] - st.preview_base[id];  // == the children's hits, summed
   if (since == 0) return false;
   for (int c = 0; c < 4; ++c) {
-    const double share = double(forest.node(n.first_child + c).hits) / double(since);
+    const double share = double(st.hits[first + c]) / double(since);
     if (std::abs(share / kChildShare - 1.0) > threshold) return true;
   }
   return false;
@@ -116,13 +116,13 @@ bool count_differs(const Forest& forest, const Node& n, double threshold) {
 
 // The same test per channel on received weight. The node's own weight includes what it received
 // before the previews existed, so the children's sum is the reference.
-bool multichannel_differs(const Forest& forest, const Node& n, double threshold) {
+bool multichannel_differs(const NodeStatistics& st, NodeId first, double threshold) {
   for (int ch = 0; ch < kChannels; ++ch) {
     double total = 0;
-    for (int c = 0; c < 4; ++c) total += forest.node(n.first_child + c).weight[ch];
+    for (int c = 0; c < 4; ++c) total += st.weight[first + c][ch];
     if (!(total > 0.0)) continue;  // nothing seen in this channel: no evidence either way
     for (int c = 0; c < 4; ++c) {
-      const double share = forest.node(n.first_child + c).weight[ch] / total;
+      const double share = st.weight[first + c][ch] / total;
       if (std::abs(share / kChildShare - 1.0) > threshold) return true;
     }
   }
@@ -133,16 +133,16 @@ bool multichannel_differs(const Forest& forest, const Node& n, double threshold)
 // from the children's sums of squares, treating them as independent over the N photons traced since
 // they were created (docs/criteria.md: this slightly underestimates Var D_i, by the chance that a
 // photon lands in the node).
-bool variance_differs(const Forest& forest, const Node& n, double k, std::uint64_t photon_now) {
-  const std::uint64_t start = forest.node(n.first_child).start_photon;
+bool variance_differs(const Forest& forest, const NodeStatistics& st, NodeId first, double k,
+                      std::uint64_t photon_now) {
+  const std::uint64_t start = forest.start_photon(first);
   if (photon_now <= start) return false;
   const double photons = double(photon_now - start);
   for (int ch = 0; ch < kChannels; ++ch) {
     double w[4], v[4], total = 0, total_v = 0;
     for (int c = 0; c < 4; ++c) {
-      const Node& child = forest.node(n.first_child + c);
-      w[c] = child.weight[ch];
-      v[c] = std::max(0.0, child.weight_sq[ch] - w[c] * w[c] / photons);
+      w[c] = st.weight[first + c][ch];
+      v[c] = std::max(0.0, st.weight_sq[first + c][ch] - w[c] * w[c] / photons);
       total += w[c];
       total_v += v[c];
     }
@@ -164,23 +164,24 @@ struct Due {
   std::uint32_t next = 0;
 };
 
-Due due_stage(const Node& n, const std::vector<Stage>& stages, bool retest) {
+Due due_stage(const NodeStatistics& st, NodeId id, const std::vector<Stage>& stages, bool retest) {
   const auto size = static_cast<std::uint32_t>(stages.size());
-  const std::uint64_t since = n.hits - n.preview_base;
+  const std::uint64_t since = st.hits[id] - st.preview_base[id];
+  const std::uint32_t next_stage = st.next_stage[id];
   const std::uint64_t last_hits = stages.back().hits;
   const auto after_last = [&](std::uint64_t multiple) {
     return size + static_cast<std::uint32_t>(multiple) - 1;
   };
   Due due;
-  if (n.next_stage < size) {
-    for (std::uint32_t j = n.next_stage; j < size; ++j)
+  if (next_stage < size) {
+    for (std::uint32_t j = next_stage; j < size; ++j)
       if (stages[j].hits <= since) due.stage = int(j);
     if (due.stage < 0) return due;
     due.next = due.stage + 1 < int(size) ? std::uint32_t(due.stage + 1) : after_last(since / last_hits);
     return due;
   }
   if (!retest) return due;
-  const std::uint64_t multiple_due = std::uint64_t(n.next_stage - size) + 2;
+  const std::uint64_t multiple_due = std::uint64_t(next_stage - size) + 2;
   if (since < multiple_due * last_hits) return due;
   due.stage = int(size) - 1;
   due.next = after_last(since / last_hits);
@@ -189,40 +190,39 @@ Due due_stage(const Node& n, const std::vector<Stage>& stages, bool retest) {
 
 }  // namespace
 
-bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const Stage& stage,
-             std::uint64_t photon_now) {
-  const Node& n = forest.node(id);
-  if (!n.has_children() || n.role != Role::current) return false;
+bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Criterion& criterion,
+             const Stage& stage, std::uint64_t photon_now) {
+  if (!forest.has_children(id) || forest.role(id) != Role::current) return false;
+  const NodeId first = forest.first_child(id);
   switch (criterion.measure) {
     case Measure::count:
-      return count_differs(forest, n, stage.threshold);
+      return count_differs(statistics, id, first, stage.threshold);
     case Measure::multichannel:
-      return multichannel_differs(forest, n, stage.threshold);
+      return multichannel_differs(statistics, first, stage.threshold);
     case Measure::variance:
-      return variance_differs(forest, n, criterion.k, photon_now);
+      return variance_differs(forest, statistics, first, criterion.k, photon_now);
   }
   return false;
 }
 
-std::vector<NodeId> decide_splits(Forest& forest, const Criterion& criterion, std::uint64_t photon_now,
-                                  std::uint64_t max_nodes, RefineReport& report) {
+std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
+                                  std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report) {
   std::vector<NodeId> out;
   if (criterion.stages.empty()) return out;
   std::uint64_t pending = 0;  // nodes the splits chosen so far will create
   const auto count = static_cast<NodeId>(forest.size());
   for (NodeId id = 0; id < count; ++id) {
-    const Node& n = forest.node(id);
-    if (n.role != Role::current) continue;
-    const Due due = due_stage(n, criterion.stages, criterion.retest);
+    if (forest.role(id) != Role::current) continue;
+    const Due due = due_stage(statistics, id, criterion.stages, criterion.retest);
     if (due.stage < 0) continue;
-    forest.set_next_stage(id, due.next);
+    statistics.next_stage[id] = due.next;
     // At the depth limit there are no previews to test against: count the stage as refused.
-    if (!n.has_children()) {
+    if (!forest.has_children(id)) {
       ++report.refused_depth;
       continue;
     }
     ++report.tests;
-    if (!differs(forest, id, criterion, criterion.stages[std::size_t(due.stage)], photon_now)) continue;
+    if (!differs(forest, statistics, id, criterion, criterion.stages[std::size_t(due.stage)], photon_now)) continue;
     const std::uint64_t cost = forest.split_cost(id);
     if (forest.size() + pending + cost > max_nodes) {
       ++report.refused_nodes;

@@ -18,7 +18,9 @@
 #include "hmcrad/progress.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/run_state.hpp"
+#include "hmcrad/statistics.hpp"
 #include "hmcrad/tally.hpp"
+#include "hmcrad/trace_stats.hpp"
 #include "hmcrad/transport.hpp"
 
 namespace hmcrad {
@@ -136,36 +138,6 @@ struct Loop {
     }
   }
 
-  // Reduce the epoch onto the root, decide there, broadcast and apply the splits everywhere.
-  std::uint64_t close_epoch(EpochTally& tally, ExactStats& stats, std::uint64_t photon_now) {
-    const auto t0 = Clock::now();
-    std::vector<std::uint64_t>& buffer = tally.data();
-    const std::size_t tally_size = buffer.size();
-    buffer.insert(buffer.end(), stats.data.begin(), stats.data.end());
-    comm.reduce_sum_to_root(buffer);
-    const auto t1 = Clock::now();
-    std::string bytes;
-    if (comm.is_root()) {
-      for (std::size_t i = 0; i < stats.data.size(); ++i) state.stats.data[i] += buffer[tally_size + i];
-      buffer.resize(tally_size);
-      tally.add_to(state.forest);
-      std::vector<NodeId> splits;
-      if (!uniform) splits = decide_splits(state.forest, criterion, photon_now, scene.settings.max_nodes, state.refine);
-      bytes = serialise_splits(splits);
-    }
-    const auto t2 = Clock::now();
-    comm.broadcast(bytes);
-    const std::vector<NodeId> splits = deserialise_splits(bytes);
-    for (NodeId id : splits) state.forest.split(id, photon_now);
-    const auto t3 = Clock::now();
-    state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
-    state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
-    state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
-    state.bytes_reduced += buffer.size() * sizeof(std::uint64_t);
-    state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
-    return splits.size();
-  }
-
   void load_reference(const std::string& path) {
     if (path == "closed-form") {
       reference = std::make_unique<ReferenceSamples>(scene, closed_form_field(scene));
@@ -201,7 +173,8 @@ struct Loop {
       tally.reset(state.forest.size());
       ExactStats stats;
       trace_epoch(tracer, state.photons_done, end, tally, stats);
-      const std::uint64_t splits = close_epoch(tally, stats, end);
+      const std::uint64_t splits =
+          close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion, scene.settings.max_nodes, end);
       state.photons_done = end;
       ++state.epochs_done;
       state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count() - measuring_seconds;
@@ -262,6 +235,39 @@ struct Loop {
 
 }  // namespace
 
+std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
+                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now) {
+  const auto t0 = Clock::now();
+  std::vector<std::uint64_t>& buffer = tally.data();
+  const std::size_t tally_size = buffer.size();
+  buffer.insert(buffer.end(), stats.data.begin(), stats.data.end());
+  comm.reduce_sum_to_root(buffer);
+  const auto t1 = Clock::now();
+  std::string bytes;
+  if (comm.is_root()) {
+    for (std::size_t i = 0; i < stats.data.size(); ++i) state.stats.data[i] += buffer[tally_size + i];
+    buffer.resize(tally_size);
+    state.statistics.add(state.forest, tally);
+    std::vector<NodeId> splits;
+    if (criterion) splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine);
+    bytes = serialise_splits(splits);
+  }
+  const auto t2 = Clock::now();
+  comm.broadcast(bytes);
+  const std::vector<NodeId> splits = deserialise_splits(bytes);
+  for (NodeId id : splits) {
+    state.forest.split(id, photon_now);
+    if (comm.is_root()) state.statistics.after_split(state.forest, id);
+  }
+  const auto t3 = Clock::now();
+  state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
+  state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
+  state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
+  state.bytes_reduced += (tally_size + stats.data.size()) * sizeof(std::uint64_t);
+  state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
+  return splits.size();
+}
+
 void request_stop() { g_stop_requested = 1; }
 
 std::string default_checkpoint_path(const std::string& out) {
@@ -304,6 +310,7 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
       RunFile ck = read_run_file(options.resume);
       error = check_resume(ck, scene, method);
       loop.state = std::move(ck.state);
+      if (!comm.is_root()) loop.state.statistics = {};  // the root's alone
     } catch (const InputError& e) {
       error = e.what();
     }
@@ -312,6 +319,7 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     const int patches = int(scene.patches.size());
     loop.state.forest = loop.uniform ? Forest::uniform(patches, scene.settings.grid_depth)
                                      : Forest::adaptive(patches, scene.settings.max_depth, scene.settings.min_depth);
+    if (comm.is_root()) loop.state.statistics.resize(loop.state.forest.size());
   }
   return loop.execute();
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hmcrad/quadtree.hpp"
+#include "hmcrad/statistics.hpp"
 
 namespace hmcrad {
 namespace {
@@ -22,6 +23,15 @@ std::uint32_t cell_of(double x, int depth) {
   const auto i = static_cast<std::uint32_t>(std::floor(x * double(cells)));
   return i < cells ? i : cells - 1;
 }
+
+// What the root holds: the structure and its statistics, split together.
+struct Tree {
+  Forest f;
+  NodeStatistics st;
+  explicit Tree(Forest forest) : f(std::move(forest)) { st.resize(f.size()); }
+  void add(NodeId id, std::uint64_t hits, const Rgb& w, const Rgb& w2) { st.add(f, id, hits, w, w2); }
+  void split(NodeId id, std::uint64_t photon) { hmcrad::split(f, st, id, photon); }
+};
 
 bool holds(const Node& n, int patch, double s, double t) {
   return n.patch == patch && cell_of(s, n.depth) == n.ix && cell_of(t, n.depth) == n.iy;
@@ -115,39 +125,41 @@ TEST(Forest, LocateFollowsTheChildConventionAndClamps) {
   EXPECT_EQ(f.locate(0, std::numeric_limits<double>::quiet_NaN(), 2.0), first + 2);
 }
 
-TEST(Forest, AddCountsAtTheNodeAndEveryAncestor) {
-  Forest f = Forest::adaptive(1, 3);
-  f.split(f.root(0), 10);
-  const NodeId leaf = f.locate(0, 0.8, 0.3);
-  ASSERT_EQ(f.node(leaf).depth, 2);
-  f.add(leaf, 3, Rgb(1, 2, 3), Rgb(1, 4, 9));
-  for (NodeId id = leaf; id != kNoNode; id = f.node(id).parent) {
-    EXPECT_EQ(f.node(id).hits, 3u);
-    EXPECT_EQ(f.node(id).weight, Rgb(1, 2, 3));
-    EXPECT_EQ(f.node(id).weight_sq, Rgb(1, 4, 9));
+TEST(Statistics, AddCountsAtTheNodeAndEveryAncestor) {
+  Tree t(Forest::adaptive(1, 3));
+  t.split(t.f.root(0), 10);
+  const NodeId leaf = t.f.locate(0, 0.8, 0.3);
+  ASSERT_EQ(t.f.node(leaf).depth, 2);
+  t.add(leaf, 3, Rgb(1, 2, 3), Rgb(1, 4, 9));
+  for (NodeId id = leaf; id != kNoNode; id = t.f.node(id).parent) {
+    EXPECT_EQ(t.st.hits[id], 3u);
+    EXPECT_EQ(t.st.weight[id], Rgb(1, 2, 3));
+    EXPECT_EQ(t.st.weight_sq[id], Rgb(1, 4, 9));
   }
-  const NodeId other = f.locate(0, 0.1, 0.1);
-  EXPECT_EQ(f.node(other).hits, 0u);
+  const NodeId other = t.f.locate(0, 0.1, 0.1);
+  EXPECT_EQ(t.st.hits[other], 0u);
 }
 
 TEST(Forest, SplitPromotesPreviewsAndAppendsNewOnes) {
-  Forest f = Forest::adaptive(2, 3);
+  Tree t(Forest::adaptive(2, 3));
+  const Forest& f = t.f;
   const NodeId root = f.root(1);
   const NodeId first = f.node(root).first_child;
-  for (int c = 0; c < 4; ++c) f.add(first + c, std::uint64_t(c + 1), Rgb(c, 0, 0), Rgb(c * c, 0, 0));
+  for (int c = 0; c < 4; ++c) t.add(first + c, std::uint64_t(c + 1), Rgb(c, 0, 0), Rgb(c * c, 0, 0));
   const std::size_t before = f.size();
   ASSERT_EQ(f.split_cost(root), 16u);
-  f.split(root, 1234);
+  t.split(root, 1234);
+  ASSERT_EQ(t.st.size(), f.size());
   ASSERT_EQ(f.size(), before + 16);
   EXPECT_EQ(f.node(root).role, Role::interior);
   for (int c = 0; c < 4; ++c) {
-    const Node& ch = f.node(first + c);
+    const Node ch = f.node(first + c);
     EXPECT_EQ(ch.role, Role::current);
-    EXPECT_EQ(ch.hits, std::uint64_t(c + 1));  // kept what it collected as a preview
-    EXPECT_EQ(ch.weight, Rgb(c, 0, 0));
+    EXPECT_EQ(t.st.hits[first + c], std::uint64_t(c + 1));  // kept what it collected as a preview
+    EXPECT_EQ(t.st.weight[first + c], Rgb(c, 0, 0));
     EXPECT_EQ(ch.start_photon, 0u);
-    EXPECT_EQ(ch.preview_base, ch.hits);
-    EXPECT_EQ(ch.next_stage, 0u);
+    EXPECT_EQ(t.st.preview_base[first + c], t.st.hits[first + c]);
+    EXPECT_EQ(t.st.next_stage[first + c], 0u);
     // Children get their previews in child order, densely after the old nodes.
     EXPECT_EQ(ch.first_child, NodeId(before) + 4 * c);
     for (int g = 0; g < 4; ++g) {
@@ -155,12 +167,12 @@ TEST(Forest, SplitPromotesPreviewsAndAppendsNewOnes) {
       EXPECT_EQ(pv.role, Role::preview);
       EXPECT_EQ(pv.parent, first + c);
       EXPECT_EQ(pv.start_photon, 1234u);
-      EXPECT_EQ(pv.hits, 0u);
+      EXPECT_EQ(t.st.hits[ch.first_child + g], 0u);
     }
   }
-  EXPECT_THROW(f.split(root, 2000), std::logic_error);                       // no longer current
-  EXPECT_THROW(f.split(f.node(first).first_child, 2000), std::logic_error);  // a preview
-  EXPECT_THROW(f.split(NodeId(f.size()), 2000), std::logic_error);
+  EXPECT_THROW(t.split(root, 2000), std::logic_error);                       // no longer current
+  EXPECT_THROW(t.split(f.node(first).first_child, 2000), std::logic_error);  // a preview
+  EXPECT_THROW(t.split(NodeId(f.size()), 2000), std::logic_error);
 }
 
 TEST(Forest, SplitStopsCreatingPreviewsAtTheDepthLimit) {
@@ -187,7 +199,7 @@ struct LoggedHit {
 };
 
 // Invariants cheap enough to check after every step.
-void check_structure(const Forest& f) {
+void check_structure(const Forest& f, const NodeStatistics* st = nullptr) {
   std::vector<double> area(std::size_t(f.patch_count()), 0.0);
   for (NodeId id = 0; id < NodeId(f.size()); ++id) {
     const Node& n = f.node(id);
@@ -200,10 +212,10 @@ void check_structure(const Forest& f) {
         ASSERT_FALSE(n.has_children());
       }
     }
-    if (n.has_children()) {
+    if (st && n.has_children()) {
       std::uint64_t sum = 0;
-      for (int c = 0; c < 4; ++c) sum += f.node(n.first_child + c).hits;
-      ASSERT_EQ(sum, n.hits - n.preview_base) << "node " << id;
+      for (int c = 0; c < 4; ++c) sum += st->hits[n.first_child + c];
+      ASSERT_EQ(sum, st->hits[id] - st->preview_base[id]) << "node " << id;
     }
   }
   // Area fractions are dyadic and the depth small, so the sums are exact.
@@ -224,7 +236,7 @@ void check_tiling(const Forest& f, std::mt19937_64& rng) {
 }
 
 // A node has seen exactly the logged hits inside it since it was created.
-void check_against_log(const Forest& f, const std::vector<LoggedHit>& log) {
+void check_against_log(const Forest& f, const NodeStatistics& st, const std::vector<LoggedHit>& log) {
   for (NodeId id = 0; id < NodeId(f.size()); ++id) {
     const Node& n = f.node(id);
     std::uint64_t hits = 0;
@@ -234,26 +246,34 @@ void check_against_log(const Forest& f, const std::vector<LoggedHit>& log) {
         ++hits;
         weight += h.weight;
       }
-    ASSERT_EQ(hits, n.hits) << "node " << id;
-    for (int c = 0; c < kChannels; ++c) ASSERT_NEAR(weight[c], n.weight[c], 1e-9 * (1 + weight[c]));
+    ASSERT_EQ(hits, st.hits[id]) << "node " << id;
+    for (int c = 0; c < kChannels; ++c) ASSERT_NEAR(weight[c], st.weight[id][c], 1e-9 * (1 + weight[c]));
   }
 }
 
 // The fields a split may change are the split node's role and its children's role, first_child,
-// preview_base and next_stage. Everything else of every existing node stays, ids included.
-void check_split_changes_only(const std::vector<Node>& before, const Forest& after, NodeId split) {
+// preview_base and next_stage. Everything else of every existing node stays, ids included; new
+// nodes start with empty statistics.
+void check_split_changes_only(const std::vector<Node>& before, const NodeStatistics& st_before, const Tree& after,
+                              NodeId split) {
   for (NodeId id = 0; id < NodeId(before.size()); ++id) {
     Node expect = before[id];
-    const Node& got = after.node(id);
+    const Node got = after.f.node(id);
+    std::uint64_t expect_base = st_before.preview_base[id], expect_stage = st_before.next_stage[id];
     if (id == split) expect.role = Role::interior;
     if (expect.parent == split) {
       expect.role = Role::current;
       expect.first_child = got.first_child;
-      expect.preview_base = expect.hits;
-      expect.next_stage = 0;
+      expect_base = st_before.hits[id];
+      expect_stage = 0;
     }
     ASSERT_EQ(expect, got) << "node " << id << " changed by splitting " << split;
+    ASSERT_EQ(after.st.hits[id], st_before.hits[id]) << "node " << id;
+    ASSERT_EQ(after.st.weight[id], st_before.weight[id]) << "node " << id;
+    ASSERT_EQ(after.st.preview_base[id], expect_base) << "node " << id;
+    ASSERT_EQ(after.st.next_stage[id], expect_stage) << "node " << id;
   }
+  for (std::size_t id = before.size(); id < after.f.size(); ++id) ASSERT_EQ(after.st.hits[id], 0u);
 }
 
 class RandomSplits : public ::testing::TestWithParam<std::uint64_t> {};
@@ -267,7 +287,8 @@ TEST_P(RandomSplits, KeepEveryInvariant) {
     if (rng() % 8 == 0) return double(rng() % 33) / 32.0;
     return u(rng);
   };
-  Forest f = Forest::adaptive(kPatches, kMaxDepth);
+  Tree t(Forest::adaptive(kPatches, kMaxDepth));
+  const Forest& f = t.f;
   std::vector<LoggedHit> log;
   std::uint64_t photon = 0;
   for (int step = 0; step < kSteps; ++step) {
@@ -277,7 +298,7 @@ TEST_P(RandomSplits, KeepEveryInvariant) {
       const NodeId id = f.locate(h.patch, h.s, h.t);
       ASSERT_FALSE(f.node(id).has_children());
       ASSERT_TRUE(holds(f.node(id), h.patch, h.s, h.t));
-      f.add(id, 1, h.weight, h.weight * h.weight);
+      t.add(id, 1, h.weight, h.weight * h.weight);
       log.push_back(h);
     }
     std::vector<NodeId> candidates;
@@ -289,15 +310,17 @@ TEST_P(RandomSplits, KeepEveryInvariant) {
       const NodeId id = candidates[pick];
       candidates.erase(candidates.begin() + std::ptrdiff_t(pick));
       const std::vector<Node> before = f.nodes();
+      const NodeStatistics st_before = t.st;
       const std::size_t cost = f.split_cost(id);
-      f.split(id, photon);
+      t.split(id, photon);
       ASSERT_EQ(f.size(), before.size() + cost);
-      check_split_changes_only(before, f, id);
+      check_split_changes_only(before, st_before, t, id);
     }
-    check_structure(f);
+    check_structure(f, &t.st);
     check_tiling(f, rng);
   }
-  check_against_log(f, log);
+  check_against_log(f, t.st, log);
+  EXPECT_NO_THROW(t.st.check(f));
 
   const Forest copy = Forest::from_nodes(f.nodes(), kPatches, kMaxDepth);
   EXPECT_EQ(copy.nodes(), f.nodes());
@@ -314,27 +337,27 @@ INSTANTIATE_TEST_SUITE_P(Seeds, RandomSplits, ::testing::Range<std::uint64_t>(1,
 // ---- from_nodes ---------------------------------------------------------------------------------
 
 // A small forest with hits and two levels of splits, used as the victim of corruption.
-Forest sample_forest() {
-  Forest f = Forest::adaptive(2, 3);
+Tree sample_tree() {
+  Tree f(Forest::adaptive(2, 3));
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const auto shower = [&](int count) {
     for (int k = 0; k < count; ++k)
-      f.add(f.locate(int(rng() % 2), u(rng), u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+      f.add(f.f.locate(int(rng() % 2), u(rng), u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
   };
   shower(200);
-  f.split(f.root(0), 200);
+  f.split(f.f.root(0), 200);
   shower(200);
   // Twice more where (0.2, 0.7) falls: the deepest current nodes there reach the depth limit.
-  f.split(f.node(f.locate(0, 0.2, 0.7)).parent, 400);
+  f.split(f.f.node(f.f.locate(0, 0.2, 0.7)).parent, 400);
   shower(200);
-  f.split(f.node(f.locate(0, 0.2, 0.7)).parent, 600);
+  f.split(f.f.node(f.f.locate(0, 0.2, 0.7)).parent, 600);
   shower(200);
   return f;
 }
 
 TEST(FromNodes, RoundTripsUniformAndAdaptive) {
-  const Forest a = sample_forest();
+  const Forest a = sample_tree().f;
   EXPECT_EQ(Forest::from_nodes(a.nodes(), 2, 3).nodes(), a.nodes());
   const Forest u = Forest::uniform(3, 2);
   EXPECT_EQ(Forest::from_nodes(u.nodes(), 3, 2).nodes(), u.nodes());
@@ -342,8 +365,8 @@ TEST(FromNodes, RoundTripsUniformAndAdaptive) {
 }
 
 TEST(FromNodes, RejectsCorruptedArrays) {
-  const Forest f = sample_forest();
-  const std::vector<Node> good = f.nodes();
+  const Tree t = sample_tree();
+  const std::vector<Node> good = t.f.nodes();
   ASSERT_NO_THROW(Forest::from_nodes(good, 2, 3));
 
   // Pick representative nodes of each role.
@@ -354,7 +377,7 @@ TEST(FromNodes, RejectsCorruptedArrays) {
     if (n.role == Role::current && n.has_children() && n.depth > 0 && current_with_previews == kNoNode)
       current_with_previews = id;
     if (n.role == Role::current && !n.has_children() && current_leaf == kNoNode) current_leaf = id;
-    if (n.role == Role::preview && good[id].hits > 0 && preview == kNoNode) preview = id;
+    if (n.role == Role::preview && t.st.hits[id] > 0 && preview == kNoNode) preview = id;
   }
   ASSERT_NE(interior, kNoNode);
   ASSERT_NE(current_with_previews, kNoNode);
@@ -374,10 +397,7 @@ TEST(FromNodes, RejectsCorruptedArrays) {
       {"invalid role", [&](auto& n) { n[preview].role = static_cast<Role>(7); }},
       {"previews dropped", [&](auto& n) { n[current_with_previews].first_child = kNoNode; }},
       {"first_child out of range", [&](auto& n) { n[current_leaf].first_child = NodeId(n.size()); }},
-      {"hit lost", [&](auto& n) { n[preview].hits -= 1; }},
-      {"preview_base above hits", [&](auto& n) { n[current_leaf].preview_base = n[current_leaf].hits + 1; }},
       {"start_photon differs between siblings", [&](auto& n) { n[preview].start_photon += 1; }},
-      {"non-finite weight", [&](auto& n) { n[preview].weight[1] = std::nan(""); }},
       {"a second root", [&](auto& n) { n[preview].parent = kNoNode; }},
       {"truncated", [&](auto& n) { n.resize(n.size() - 4); }},
   };
@@ -392,12 +412,40 @@ TEST(FromNodes, RejectsCorruptedArrays) {
 
   // The message names the node and the problem.
   std::vector<Node> bad = good;
-  bad[preview].hits -= 1;
+  bad[preview].ix ^= 1u;
   try {
     Forest::from_nodes(bad, 2, 3);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("hits"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("quadrant"), std::string::npos) << e.what();
+  }
+}
+
+TEST(StatisticsCheck, RejectsCountsThatDisagreeWithTheStructure) {
+  const Tree t = sample_tree();
+  ASSERT_NO_THROW(t.st.check(t.f));
+  NodeId preview = kNoNode, current_leaf = kNoNode;
+  for (NodeId id = 0; id < NodeId(t.f.size()); ++id) {
+    if (t.f.role(id) == Role::preview && t.st.hits[id] > 0 && preview == kNoNode) preview = id;
+    if (t.f.role(id) == Role::current && !t.f.has_children(id) && current_leaf == kNoNode) current_leaf = id;
+  }
+  ASSERT_NE(preview, kNoNode);
+  ASSERT_NE(current_leaf, kNoNode);
+  const std::vector<std::pair<std::string, std::function<void(NodeStatistics&)>>> corruptions = {
+      {"hits", [&](auto& s) { s.hits[preview] -= 1; }},
+      {"preview_base", [&](auto& s) { s.preview_base[current_leaf] = s.hits[current_leaf] + 1; }},
+      {"non-finite", [&](auto& s) { s.weight[preview][1] = std::nan(""); }},
+      {"entries", [&](auto& s) { s.next_stage.pop_back(); }},
+  };
+  for (const auto& [what, corrupt] : corruptions) {
+    NodeStatistics bad = t.st;
+    corrupt(bad);
+    try {
+      bad.check(t.f);
+      ADD_FAILURE() << what << " not detected";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -15,6 +15,7 @@
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/refine.hpp"
+#include "hmcrad/statistics.hpp"
 
 namespace hmcrad {
 namespace {
@@ -31,8 +32,29 @@ Criterion make_criterion(Measure measure, std::vector<Stage> stages, double conf
   return c;
 }
 
+// What the root holds: the structure and its statistics.
+struct Tree {
+  Forest f;
+  NodeStatistics st;
+  explicit Tree(Forest forest) : f(std::move(forest)) { st.resize(f.size()); }
+  void add(NodeId id, std::uint64_t hits, const Rgb& w, const Rgb& w2) { st.add(f, id, hits, w, w2); }
+  void split(NodeId id, std::uint64_t photon) { hmcrad::split(f, st, id, photon); }
+  NodeId root(int p) const { return f.root(p); }
+  NodeId first_child(NodeId id) const { return f.first_child(id); }
+};
+
+Tree adaptive(int patches, int max_depth) { return Tree(Forest::adaptive(patches, max_depth)); }
+
+std::vector<NodeId> decide(Tree& t, const Criterion& c, std::uint64_t photon, std::uint64_t max_nodes,
+                           RefineReport& report) {
+  return decide_splits(t.f, t.st, c, photon, max_nodes, report);
+}
+bool differs(const Tree& t, NodeId id, const Criterion& c, const Stage& stage, std::uint64_t photon) {
+  return differs(t.f, t.st, id, c, stage, photon);
+}
+
 // One hit of weight w in preview child c of current node `id`.
-void hit_child(Forest& f, NodeId id, int c, const Rgb& w) { f.add(f.node(id).first_child + c, 1, w, w * w); }
+void hit_child(Tree& t, NodeId id, int c, const Rgb& w) { t.add(t.first_child(id) + c, 1, w, w * w); }
 
 // A node's children's tallies, gathered locally and added once per child as the epoch tallies are.
 struct ChildTally {
@@ -43,8 +65,8 @@ struct ChildTally {
     weight[c] += w;
     weight_sq[c] += w * w;
   }
-  void add_to(Forest& f, NodeId id) const {
-    for (int c = 0; c < 4; ++c) f.add(f.node(id).first_child + c, hits[c], weight[c], weight_sq[c]);
+  void add_to(Tree& t, NodeId id) const {
+    for (int c = 0; c < 4; ++c) t.add(t.first_child(id) + c, hits[c], weight[c], weight_sq[c]);
   }
 };
 
@@ -57,7 +79,7 @@ void record(const std::string& key, double value) {
 // stage.hits hits (children chosen uniformly; weight per hit from `weight`).
 template <class Weight>
 double uniform_split_rate(Measure measure, const Stage& stage, int nodes, std::uint64_t seed, Weight weight) {
-  Forest f = Forest::adaptive(nodes, 3);
+  Tree f = adaptive(nodes, 3);
   std::mt19937_64 rng(seed);
   for (int p = 0; p < nodes; ++p) {
     ChildTally tally;
@@ -65,7 +87,7 @@ double uniform_split_rate(Measure measure, const Stage& stage, int nodes, std::u
     tally.add_to(f, f.root(p));
   }
   RefineReport report;
-  const auto splits = decide_splits(f, make_criterion(measure, {stage}), stage.hits, kNoLimit, report);
+  const auto splits = decide(f, make_criterion(measure, {stage}), stage.hits, kNoLimit, report);
   EXPECT_EQ(report.tests, std::uint64_t(nodes));  // every node was due exactly at its stage
   EXPECT_EQ(report.splits, splits.size());
   return double(splits.size()) / nodes;
@@ -150,7 +172,7 @@ TEST(UniformLight, VarianceFalseSplitsStayBelowTheChebyshevBound) {
     for (const Stage& stage : paper_stages()) {
       const int nodes = 1000;
       const auto photons = std::uint64_t(double(stage.hits) / kNodeChance);  // stage.hits hits on average
-      Forest f = Forest::adaptive(nodes, 3);
+      Tree f = adaptive(nodes, 3);
       std::mt19937_64 rng(stage.hits * 7 + std::uint64_t(confidence * 100));
       std::binomial_distribution<std::uint64_t> landed(photons, kNodeChance);
       std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -163,7 +185,7 @@ TEST(UniformLight, VarianceFalseSplitsStayBelowTheChebyshevBound) {
       // Stage 1 hit: every node is due now, whatever its binomial hit count.
       RefineReport report;
       const auto splits =
-          decide_splits(f, make_criterion(Measure::variance, {{1, stage.threshold}}, confidence), photons,
+          decide(f, make_criterion(Measure::variance, {{1, stage.threshold}}, confidence), photons,
                         kNoLimit, report);
       EXPECT_EQ(report.tests, std::uint64_t(nodes));
       const double rate = double(splits.size()) / nodes;
@@ -183,7 +205,7 @@ TEST(UniformLight, VarianceFalseSplitsStayBelowTheChebyshevBound) {
 // six standard deviations (sqrt(3/300) = 0.1) at the first paper stage. Hits are fed in epochs of 50
 // through locate; returns the hits each node had when it was split (0 if never).
 std::vector<std::uint64_t> hits_at_split(const Criterion& criterion, int nodes, std::uint64_t max_hits) {
-  Forest f = Forest::adaptive(nodes, 4);
+  Tree f = adaptive(nodes, 4);
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<std::uint64_t> at(std::size_t(nodes), 0);
@@ -192,11 +214,11 @@ std::vector<std::uint64_t> hits_at_split(const Criterion& criterion, int nodes, 
     for (int p = 0; p < nodes; ++p)
       for (int k = 0; k < 50; ++k, ++photon) {
         const double s = u(rng) < 0.8 ? 0.5 * u(rng) : 0.5 + 0.5 * u(rng);
-        f.add(f.locate(p, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+        f.add(f.f.locate(p, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
       }
     RefineReport report;
-    for (NodeId id : decide_splits(f, criterion, photon, kNoLimit, report)) {
-      if (f.node(id).depth == 0) at[std::size_t(f.node(id).patch)] = f.node(id).hits;
+    for (NodeId id : decide(f, criterion, photon, kNoLimit, report)) {
+      if (f.f.depth(id) == 0) at[std::size_t(f.f.node(id).patch)] = f.st.hits[id];
       f.split(id, photon);
     }
   }
@@ -221,7 +243,7 @@ TEST(Edges, HitDensityStepSplitsAndMultistageSplitsItFirst) {
 // by chance), weight (1,0,0) where s < 0.5 and (0,0,1) where s >= 0.5.
 TEST(Edges, ColourOnlyEdgeSplitsMultichannelAndVarianceButNotCount) {
   const Stage stage = single_stage().back();
-  Forest f = Forest::adaptive(1, 3);
+  Tree f = adaptive(1, 3);
   for (std::uint64_t h = 0; h < stage.hits; ++h) {
     const int c = int(h % 4);
     hit_child(f, f.root(0), c, (c & 1) == 0 ? Rgb(1, 0, 0) : Rgb(0, 0, 1));
@@ -232,7 +254,7 @@ TEST(Edges, ColourOnlyEdgeSplitsMultichannelAndVarianceButNotCount) {
   EXPECT_TRUE(differs(f, root, make_criterion(Measure::multichannel, {stage}), stage, photons));
   EXPECT_TRUE(differs(f, root, make_criterion(Measure::variance, {stage}), stage, photons));
   // Already at the first paper stage.
-  Forest early = Forest::adaptive(1, 3);
+  Tree early = adaptive(1, 3);
   for (std::uint64_t h = 0; h < 300; ++h) {
     const int c = int(h % 4);
     hit_child(early, early.root(0), c, (c & 1) == 0 ? Rgb(1, 0, 0) : Rgb(0, 0, 1));
@@ -244,7 +266,7 @@ TEST(Edges, ColourOnlyEdgeSplitsMultichannelAndVarianceButNotCount) {
 
 // A channel no child received is skipped rather than read as a difference.
 TEST(Edges, EmptyChannelIsNoEvidence) {
-  Forest f = Forest::adaptive(1, 3);
+  Tree f = adaptive(1, 3);
   for (int h = 0; h < 400; ++h) hit_child(f, f.root(0), h % 4, Rgb(0.5, 0, 0.5));
   const Stage stage{300, 0.33};
   EXPECT_FALSE(differs(f, f.root(0), make_criterion(Measure::multichannel, {stage}), stage, 1600));
@@ -256,13 +278,13 @@ TEST(Edges, EmptyChannelIsNoEvidence) {
 // Feeds one uniformly lit (stratified) node `step` hits at a time and returns the hits since its
 // previews at which decide_splits tested it.
 std::vector<std::uint64_t> test_points(const Criterion& criterion, std::uint64_t total, std::uint64_t step) {
-  Forest f = Forest::adaptive(1, 3);
+  Tree f = adaptive(1, 3);
   std::vector<std::uint64_t> at;
   std::uint64_t hits = 0;
   while (hits < total) {
     for (std::uint64_t k = 0; k < step; ++k, ++hits) hit_child(f, f.root(0), int(hits % 4), Rgb(1, 1, 1));
     RefineReport report;
-    EXPECT_TRUE(decide_splits(f, criterion, hits, kNoLimit, report).empty());
+    EXPECT_TRUE(decide(f, criterion, hits, kNoLimit, report).empty());
     if (report.tests > 0) at.push_back(hits);
     EXPECT_LE(report.tests, 1u);
   }
@@ -293,16 +315,16 @@ TEST(Due, AnEpochCrossingSeveralStagesTestsOnceAtTheHighest) {
 // 300-hit stage (33%) but passes the 600-hit one (22%).
 TEST(Due, TheHighestStageReachedSetsTheThreshold) {
   const std::uint64_t child_hits[4] = {250, 184, 183, 183};
-  const auto fill = [&](Forest& f) {
-    for (int c = 0; c < 4; ++c) f.add(f.node(f.root(0)).first_child + c, child_hits[c], Rgb(), Rgb());
+  const auto fill = [&](Tree& f) {
+    for (int c = 0; c < 4; ++c) f.add(f.first_child(f.root(0)) + c, child_hits[c], Rgb(), Rgb());
   };
-  Forest f = Forest::adaptive(1, 3);
+  Tree f = adaptive(1, 3);
   fill(f);
   RefineReport report;
-  EXPECT_EQ(decide_splits(f, make_criterion(Measure::count, paper_stages()), 0, kNoLimit, report),
+  EXPECT_EQ(decide(f, make_criterion(Measure::count, paper_stages()), 0, kNoLimit, report),
             (std::vector<NodeId>{f.root(0)}));
-  EXPECT_EQ(f.node(f.root(0)).next_stage, 2u);
-  Forest g = Forest::adaptive(1, 3);
+  EXPECT_EQ(f.st.next_stage[f.root(0)], 2u);
+  Tree g = adaptive(1, 3);
   fill(g);
   const Stage first = paper_stages().front();
   EXPECT_FALSE(differs(g, g.root(0), make_criterion(Measure::count, {first}), first, 0));
@@ -313,7 +335,7 @@ TEST(Due, TheHighestStageReachedSetsTheThreshold) {
 // A step at s = 1/3 lies inside a cell at every depth, so refinement presses on to the depth limit.
 TEST(Limits, DepthLimitIsRespectedAndReported) {
   constexpr int kMaxDepth = 3;
-  Forest f = Forest::adaptive(1, kMaxDepth);
+  Tree f = adaptive(1, kMaxDepth);
   const Criterion criterion = make_criterion(Measure::count, paper_stages());
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -322,15 +344,16 @@ TEST(Limits, DepthLimitIsRespectedAndReported) {
   for (int epoch = 0; epoch < 200; ++epoch) {
     for (int k = 0; k < 2000; ++k, ++photon) {
       const double s = u(rng) < 0.8 ? u(rng) / 3 : 1.0 / 3 + 2.0 * u(rng) / 3;
-      f.add(f.locate(0, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
+      f.add(f.f.locate(0, s, u(rng)), 1, Rgb(1, 1, 1), Rgb(1, 1, 1));
     }
     RefineReport report;
-    for (NodeId id : decide_splits(f, criterion, photon, kNoLimit, report)) f.split(id, photon);
+    for (NodeId id : decide(f, criterion, photon, kNoLimit, report)) f.split(id, photon);
     total.merge(report);
   }
-  EXPECT_NO_THROW(Forest::from_nodes(f.nodes(), 1, kMaxDepth));
+  EXPECT_NO_THROW(Forest::from_nodes(f.f.nodes(), 1, kMaxDepth));
+  EXPECT_NO_THROW(f.st.check(f.f));
   std::uint64_t deepest_current = 0, interior = 0;
-  for (const Node& n : f.nodes()) {
+  for (const Node& n : f.f.nodes()) {
     EXPECT_LE(n.depth, kMaxDepth);
     if (n.role == Role::current && n.depth == kMaxDepth) ++deepest_current;
     if (n.role == Role::interior) ++interior;
@@ -345,33 +368,33 @@ TEST(Limits, DepthLimitIsRespectedAndReported) {
 
 TEST(Limits, NodeLimitRefusesSplitsInIdOrder) {
   const auto stepped = [] {
-    Forest f = Forest::adaptive(3, 6);
+    Tree f = adaptive(3, 6);
     for (int p = 0; p < 3; ++p)
       for (int c = 0; c < 4; ++c)
-        f.add(f.node(f.root(p)).first_child + c, (c & 1) ? 100 : 1100, Rgb(), Rgb());
+        f.add(f.first_child(f.root(p)) + c, (c & 1) ? 100 : 1100, Rgb(), Rgb());
     return f;
   };
   const Criterion criterion = make_criterion(Measure::count, paper_stages());
   {
-    Forest f = stepped();  // 15 nodes; room for one split of 16 more
+    Tree f = stepped();  // 15 nodes; room for one split of 16 more
     RefineReport report;
-    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 16, report), (std::vector<NodeId>{f.root(0)}));
+    EXPECT_EQ(decide(f, criterion, 0, f.f.size() + 16, report), (std::vector<NodeId>{f.root(0)}));
     EXPECT_EQ(report.tests, 3u);
     EXPECT_EQ(report.splits, 1u);
     EXPECT_EQ(report.refused_nodes, 2u);
-    EXPECT_EQ(f.size(), 15u) << "decide_splits does not split";
+    EXPECT_EQ(f.f.size(), 15u) << "decide_splits does not split";
   }
   {
-    Forest f = stepped();
+    Tree f = stepped();
     RefineReport report;
-    EXPECT_EQ(decide_splits(f, criterion, 0, f.size() + 32, report),
+    EXPECT_EQ(decide(f, criterion, 0, f.f.size() + 32, report),
               (std::vector<NodeId>{f.root(0), f.root(1)}));
     EXPECT_EQ(report.refused_nodes, 1u);
   }
   {
-    Forest f = stepped();
+    Tree f = stepped();
     RefineReport report;
-    EXPECT_TRUE(decide_splits(f, criterion, 0, f.size(), report).empty());
+    EXPECT_TRUE(decide(f, criterion, 0, f.f.size(), report).empty());
     EXPECT_EQ(report.refused_nodes, 3u);
   }
 }

@@ -128,7 +128,9 @@ TEST_F(RenderTest, OpenFloorCentrePixelMatchesTheClosedForm) {
   const double s_centre = 16.5 / 32, t_centre = 16.5 / 32;
   const Rgb leaf_b = solution.radiosity(0, s_centre, t_centre, false);
   const Forest& forest = solution.forest();
-  const Node& leaf = forest.node(forest.locate(0, s_centre, t_centre));
+  const NodeId leaf_id = forest.locate(0, s_centre, t_centre);
+  const Node leaf = forest.node(leaf_id);
+  const std::uint64_t leaf_hits = solution.file().state.statistics.hits[leaf_id];
   ASSERT_EQ(leaf.depth, 5);
   ASSERT_EQ(leaf.ix, 16u);
   ASSERT_EQ(leaf.iy, 16u);
@@ -142,7 +144,7 @@ TEST_F(RenderTest, OpenFloorCentrePixelMatchesTheClosedForm) {
       closed += closed_form_irradiance(solution.scene().lights[0], floor.shape.point(s, t), floor.shape.normal());
     }
   closed = closed / double(m * m);
-  const double rel_se = 1 / std::sqrt(double(leaf.hits));
+  const double rel_se = 1 / std::sqrt(double(leaf_hits));
   for (int c = 0; c < kChannels; ++c) {
     const double want_exact = leaf_b[c] / kPi;
     const double want_closed = floor.reflectance[c] * closed[c] / kPi;
@@ -151,7 +153,7 @@ TEST_F(RenderTest, OpenFloorCentrePixelMatchesTheClosedForm) {
     if (c == 0)
       std::printf("open-floor centre pixel: render %.6f W/(m^2 sr), closed form %.6f, ratio %.4f, leaf hits %llu, "
                   "relative standard error %.4f (tolerance 4 se = %.4f)\n",
-                  pixel[c], want_closed, pixel[c] / want_closed, static_cast<unsigned long long>(leaf.hits), rel_se,
+                  pixel[c], want_closed, pixel[c] / want_closed, static_cast<unsigned long long>(leaf_hits), rel_se,
                   4 * rel_se);
   }
 

@@ -9,11 +9,18 @@ namespace hmcrad {
 
 class Comm {
  public:
-  // Initialises MPI (once per process) and finalises it on destruction.
+  // Initialises MPI (once per process) when launched by an MPI launcher (mpirun, mpiexec, srun: see
+  // launched_by_mpi) and finalises it on destruction; otherwise one rank without MPI, which spares a
+  // singleton start-up of MPI (most of a short run's time, docs/performance.md).
   Comm(int* argc, char*** argv);
+  // One rank, no MPI (benchmarks, tests).
+  Comm() = default;
   ~Comm();
   Comm(const Comm&) = delete;
   Comm& operator=(const Comm&) = delete;
+
+  // True when the environment shows an MPI launcher started this process.
+  static bool launched_by_mpi();
 
   int rank() const { return rank_; }
   int size() const { return size_; }
@@ -31,6 +38,7 @@ class Comm {
 
  private:
   int rank_ = 0, size_ = 1;
+  bool owns_mpi_ = false;  // this object initialised MPI, so it finalises it
 };
 
 }  // namespace hmcrad

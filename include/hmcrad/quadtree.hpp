@@ -22,6 +22,8 @@ inline constexpr int kMaxTreeDepth = 30;
 
 enum class Role : std::uint8_t { interior = 0, current = 1, preview = 2 };
 
+// One node's structure: what every rank holds (its statistics are the root's, see statistics.hpp). A
+// small value type; the forest stores each field as its own array.
 struct Node {
   NodeId parent = kNoNode;
   NodeId first_child = kNoNode;  // children are first_child + c, c = (s-high ? 1 : 0) + (t-high ? 2 : 0)
@@ -30,16 +32,6 @@ struct Node {
   Role role = Role::current;
   std::uint32_t ix = 0, iy = 0;  // bounds: s in [ix, ix+1] / 2^depth, t in [iy, iy+1] / 2^depth
   std::uint64_t start_photon = 0;  // global photon count when this node started collecting
-
-  // Received since start_photon.
-  std::uint64_t hits = 0;
-  Rgb weight;     // sum of hit weights per channel
-  Rgb weight_sq;  // sum of squared hit weights per channel (for the variance criterion)
-
-  // Hits this node had when its current preview children were created; hits - preview_base is what
-  // the children have seen between them.
-  std::uint64_t preview_base = 0;
-  std::uint32_t next_stage = 0;  // index into the stage table of the next test
 
   double s0() const { return double(ix) / double(1u << depth); }
   double t0() const { return double(iy) / double(1u << depth); }
@@ -52,6 +44,8 @@ struct Node {
   bool operator==(const Node&) const = default;
 };
 
+// The structure of the forest (structure of arrays: one array per field, indexed by NodeId). Every
+// rank holds the same structure and applies the same splits; the counts live apart, on the root only.
 class Forest {
  public:
   Forest() = default;
@@ -66,38 +60,50 @@ class Forest {
 
   int patch_count() const { return static_cast<int>(roots_.size()); }
   NodeId root(int patch) const { return roots_[patch]; }
-  std::size_t size() const { return nodes_.size(); }
-  const Node& node(NodeId id) const { return nodes_[id]; }
-  const std::vector<Node>& nodes() const { return nodes_; }
+  std::size_t size() const { return first_child_.size(); }
   int max_depth() const { return max_depth_; }
+
+  // One node's fields, gathered.
+  Node node(NodeId id) const;
+  // Every node in id order (a copy, for validation, comparison and storage).
+  std::vector<Node> nodes() const;
+  // Single fields, for the loops that read only one (the descent, the decision, the files).
+  NodeId parent(NodeId id) const { return parent_[id]; }
+  NodeId first_child(NodeId id) const { return first_child_[id]; }
+  Role role(NodeId id) const { return role_[id]; }
+  std::uint8_t depth(NodeId id) const { return depth_[id]; }
+  std::uint64_t start_photon(NodeId id) const { return start_photon_[id]; }
+  bool has_children(NodeId id) const { return first_child_[id] != kNoNode; }
+  const std::vector<NodeId>& first_children() const { return first_child_; }
+  const std::vector<NodeId>& roots() const { return roots_; }
 
   // The deepest existing node containing (s, t) on `patch` (s, t clamped to [0,1]).
   NodeId locate(int patch, double s, double t) const;
 
-  // Add a tally collected at node `id` (a deepest node) to it and to all of its ancestors.
-  void add(NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq);
-
-  // Split a current node: its preview children become current, keeping what they collected, and new
-  // preview children (starting at photon_now) are created below each unless at the depth limit.
-  // Splits are applied in the same order on every rank, so ids agree everywhere.
+  // Split a current node: its preview children become current, and new preview children (starting
+  // at photon_now) are created below each unless at the depth limit. Splits are applied in the same
+  // order on every rank, so ids agree everywhere. New nodes are appended: existing ids never change.
   void split(NodeId current, std::uint64_t photon_now);
 
   // Number of nodes a split of `current` would create (0 at the depth limit, else 16).
   std::size_t split_cost(NodeId current) const;
 
-  // The criteria record which stage a current node is tested at next (see refine.hpp).
-  void set_next_stage(NodeId id, std::uint32_t next_stage);
-
   std::vector<NodeId> current_nodes() const;  // in id order
   std::vector<std::uint64_t> nodes_per_depth() const;  // all roles; index = depth, max_depth()+1 entries
 
   // Rebuild from stored nodes (checkpoint, results file); validates the structure, throws on corruption.
-  static Forest from_nodes(std::vector<Node> nodes, int patch_count, int max_depth);
+  static Forest from_nodes(const std::vector<Node>& nodes, int patch_count, int max_depth);
 
  private:
+  NodeId push(const Node& n);
   NodeId add_children(NodeId parent, Role role, std::uint64_t photon_now);
 
-  std::vector<Node> nodes_;
+  std::vector<NodeId> parent_, first_child_;
+  std::vector<std::int32_t> patch_;
+  std::vector<std::uint8_t> depth_;
+  std::vector<Role> role_;
+  std::vector<std::uint32_t> ix_, iy_;
+  std::vector<std::uint64_t> start_photon_;
   std::vector<NodeId> roots_;
   int max_depth_ = 0;
 };

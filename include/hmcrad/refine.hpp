@@ -12,6 +12,7 @@
 
 #include "hmcrad/quadtree.hpp"
 #include "hmcrad/scene.hpp"
+#include "hmcrad/statistics.hpp"
 
 namespace hmcrad {
 
@@ -45,13 +46,14 @@ struct RefineReport {
 };
 
 // Does current node `id` differ from its preview children enough to split, at this stage?
-bool differs(const Forest& forest, NodeId id, const Criterion& criterion, const Stage& stage,
-             std::uint64_t photon_now);
+bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Criterion& criterion,
+             const Stage& stage, std::uint64_t photon_now);
 
 // Test every current node whose hits since its previews were created reached its next stage (the
-// highest stage reached is the one tested), and return the nodes to split, in id order. Does not
-// split: the caller applies the list (on every rank) with Forest::split.
-std::vector<NodeId> decide_splits(Forest& forest, const Criterion& criterion, std::uint64_t photon_now,
-                                  std::uint64_t max_nodes, RefineReport& report);
+// highest stage reached is the one tested), record the next stage of each node tested, and return
+// the nodes to split, in id order. Does not split: the caller applies the list (on every rank) with
+// Forest::split, and on the root NodeStatistics::after_split.
+std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
+                                  std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report);
 
 }  // namespace hmcrad

@@ -7,7 +7,11 @@
 #include <string>
 
 #include "hmcrad/comm.hpp"
+#include "hmcrad/refine.hpp"
+#include "hmcrad/run_state.hpp"
 #include "hmcrad/scene.hpp"
+#include "hmcrad/statistics.hpp"
+#include "hmcrad/trace_stats.hpp"
 
 namespace hmcrad {
 
@@ -21,6 +25,13 @@ struct RunOptions {
   bool quiet = false;
   std::string reference;                   // record the error against this reference (issue 6)
 };
+
+// Closes one epoch on every rank of `comm`: sums the tally and the energy bookkeeping exactly onto the
+// root, which adds them to its statistics and decides (criterion null: a uniform grid, no decisions);
+// the splits go to every rank, which applies them in the same order. Records the exchange's time and
+// bytes in `state`; `tally` is left unspecified. Returns the number of splits.
+std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
+                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now);
 
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".
 std::string default_checkpoint_path(const std::string& out);

@@ -1,5 +1,5 @@
 #pragma once
-// Everything a run has computed so far: the forest with its tallies, the photons and epochs done, the
+// Everything a run has computed so far: the forest and its statistics, the photons and epochs done, the
 // energy bookkeeping, the refinement report and the per-epoch history. A checkpoint stores exactly this;
 // with counter-based random numbers there is no generator state to save.
 #include <cstdint>
@@ -7,7 +7,8 @@
 
 #include "hmcrad/quadtree.hpp"
 #include "hmcrad/refine.hpp"
-#include "hmcrad/tally.hpp"
+#include "hmcrad/statistics.hpp"
+#include "hmcrad/trace_stats.hpp"
 
 namespace hmcrad {
 
@@ -22,7 +23,8 @@ struct EpochRecord {
 };
 
 struct RunState {
-  Forest forest;
+  Forest forest;                // the structure (every rank)
+  NodeStatistics statistics;    // the counts (root; the other ranks leave it empty)
   std::uint64_t photons_done = 0;
   std::uint64_t epochs_done = 0;
   ExactStats stats;

@@ -4,30 +4,20 @@
 // the reflectance (absorption suppressed, as the paper does) and the photon reflected cosine-distributed,
 // with Russian roulette below a weight threshold; glass spheres are smooth dielectrics (Fresnel choice
 // of reflection or refraction, total internal reflection). Pattanaik's reflect-or-absorb is an option.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <new>
+#include <type_traits>
 #include <vector>
 
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/hit.hpp"
 #include "hmcrad/random.hpp"
 #include "hmcrad/scene.hpp"
+#include "hmcrad/trace_stats.hpp"
 
 namespace hmcrad {
-
-// Energy bookkeeping of traced photons, in relative weight units (multiply by watts_per_weight()/N
-// for watts). emitted = absorbed_surfaces + absorbed_lights + escaped + capped: exactly per photon with
-// roulette off, in expectation with roulette on.
-struct TraceStats {
-  std::uint64_t photons = 0;
-  std::uint64_t rays = 0;             // intersect calls
-  std::uint64_t diffuse_hits = 0;     // hits recorded
-  std::uint64_t capped_photons = 0;   // ended by the path-length cap
-  std::uint64_t escaped_photons = 0;  // left the scene
-  std::uint64_t roulette_kills = 0;
-  Rgb emitted, absorbed_surfaces, absorbed_lights, escaped, capped;
-
-  void merge(const TraceStats& o);
-};
 
 // Dielectric interface physics, named as in the literature (exposed for tests).
 double fresnel_dielectric(double cos_i, double eta_i, double eta_t);  // unpolarised reflectance
@@ -39,8 +29,11 @@ class Tracer {
  public:
   Tracer(const Scene& scene, const Geometry& geometry);
 
-  // Trace photon `index` of the run: its random numbers come from (seed, index) only.
-  void trace(std::uint64_t index, HitSink& sink, TraceStats& stats) const;
+  // Trace photon `index` of the run: its random numbers come from (seed, index) only. Templated on
+  // the sink, so that a known sink's record() (or two-step prepare/commit, see HitBuffer) is inlined
+  // into the path; a HitSink& argument goes through the virtual call.
+  template <class Sink>
+  void trace(std::uint64_t index, Sink& sink, TraceStats& stats) const;
 
   // Watts carried by one unit of relative weight when summed over N photons and divided by N:
   // irradiance = sum(weights) * watts_per_weight() / (N * area).
@@ -53,9 +46,6 @@ class Tracer {
   double watts_per_weight_ = 1;
   std::vector<double> light_cdf_;     // light choice by power summed over channels
   std::vector<Rgb> emission_weight_;  // relative weight a photon of each light starts with
-  template <class Sink>
-  void trace_with(std::uint64_t index, Sink& sink, TraceStats& stats) const;  // trace()'s body
-
   struct PatchData {
     Frame frame;  // about the front normal, for cosine sampling; frame.n is the unit normal
     Parallelogram shape;
@@ -65,5 +55,210 @@ class Tracer {
   std::vector<PatchData> patch_data_;
   std::vector<Frame> light_frame_;  // about each front normal, for cosine sampling
 };
+
+// ---- the photon path (templated on the sink) ------------------------------------------------------
+
+// ---- sampling ---------------------------------------------------------------------------------------
+
+namespace detail {
+
+inline double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
+
+// Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
+// lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
+// square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
+// sincos call alone was ~15% of the tracer's time.
+template <class Rng>
+inline Vec3 sample_cosine(const Frame& frame, Rng& rng) {
+  double x, y, r2;
+  do {
+    x = 2.0 * rng.uniform() - 1.0;
+    y = 2.0 * rng.uniform() - 1.0;
+    r2 = x * x + y * y;
+  } while (r2 >= 1.0);
+  return frame.to_world(Vec3(x, y, std::sqrt(1.0 - r2)));
+}
+
+}  // namespace detail
+
+// ---- handing hits to the sink ---------------------------------------------------------------------------
+
+namespace detail {
+
+// What a two-step sink's prepare() returns (see HitBuffer); int for the others (unused).
+template <class Sink>
+struct PendingKey {
+  using type = int;
+};
+template <class Sink>
+  requires requires(Sink& k, const Hit& h) { k.commit(k.prepare(h), h); }
+struct PendingKey<Sink> {
+  using type = decltype(std::declval<Sink&>().prepare(std::declval<const Hit&>()));
+};
+
+// A photon's hits, handed to the sink after its path, in order, at most kSize at a time. Sinks with a
+// two-step record (UniformGrid, TallySink: prepare() at the bounce finds the cell or node and starts
+// loading it, commit() adds the hit) get their cache misses overlapped with the rest of the path
+// instead of each stalling a bounce; other sinks get record() on the buffered hits. The sink sees the
+// same hits in the same order as from a record() per bounce.
+template <class Sink>
+class HitBuffer {
+ public:
+  explicit HitBuffer(Sink& sink) : sink_(sink) {}
+  HitBuffer(const HitBuffer&) = delete;
+  HitBuffer& operator=(const HitBuffer&) = delete;
+
+  void add(const Hit& hit) {
+    if constexpr (kTwoStep) {
+      new (&slot(n_)) Slot{sink_.prepare(hit), hit};
+    } else {
+      new (&slot(n_)) Slot{hit};
+    }
+    if (++n_ == kSize) flush();
+  }
+
+  void flush() {
+    for (int k = 0; k < n_; ++k) {
+      if constexpr (kTwoStep) {
+        sink_.commit(slot(k).key, slot(k).hit);
+      } else if constexpr (std::is_same_v<Sink, HitSink>) {
+        sink_.record(slot(k).hit);
+      } else {
+        sink_.Sink::record(slot(k).hit);  // a known type: inlined, no virtual call
+      }
+    }
+    n_ = 0;
+  }
+
+ private:
+  static constexpr int kSize = 16;
+  static constexpr bool kTwoStep = requires(Sink& k, const Hit& h) { k.commit(k.prepare(h), h); };
+  struct KeyedSlot {
+    typename PendingKey<Sink>::type key;
+    Hit hit;
+  };
+  struct HitSlot {
+    Hit hit;
+  };
+  using Slot = std::conditional_t<kTwoStep, KeyedSlot, HitSlot>;
+  static_assert(std::is_trivially_destructible_v<Slot>);
+  Slot& slot(int k) { return reinterpret_cast<Slot*>(storage_)[k]; }
+
+  Sink& sink_;
+  int n_ = 0;
+  alignas(Slot) unsigned char storage_[kSize * sizeof(Slot)];  // uninitialised: no stores per photon
+};
+
+}  // namespace detail
+
+template <class Sink>
+void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
+  const RunSettings& settings = scene_.settings;
+  const double offset = geometry_.ray_offset();
+  StreamRng rng(seed_, index);
+  ++stats.photons;
+
+  // The photon's hits go to the sink after its path (in order; see HitBuffer).
+  detail::HitBuffer<Sink> hits(sink);
+
+  // Emission: a light by power, a uniform point on it, a cosine-distributed direction about its front.
+  const double u_light = rng.uniform();
+  const std::size_t light = std::min<std::size_t>(
+      std::upper_bound(light_cdf_.begin(), light_cdf_.end(), u_light) - light_cdf_.begin(), light_cdf_.size() - 1);
+  const Parallelogram& emitter = scene_.lights[light].shape;
+  const double s0 = rng.uniform(), t0 = rng.uniform();
+  const Vec3 n_light = light_frame_[light].n;
+  Vec3 dir = detail::sample_cosine(light_frame_[light], rng);
+  Vec3 origin = emitter.point(s0, t0) + n_light * offset;
+  Rgb w = emission_weight_[light];
+  stats.emitted += w;
+
+  for (int bounces = 0;;) {
+    const NearestHit hit = geometry_.nearest(origin, dir);
+    ++stats.rays;
+
+    if (hit.kind == SurfaceKind::patch) {
+      const PatchData& patch = patch_data_[hit.index];
+      const Vec3& normal = patch.frame.n;
+      // A patch's back side is never seen from inside a closed room; an open scene's photon arriving
+      // there is absorbed and not tallied (patches tally their front side only).
+      if (dot(dir, normal) >= 0) {
+        stats.absorbed_surfaces += w;
+        break;
+      }
+      // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
+      // whatever the float error of Embree's distance.
+      const double s = detail::clamp01(hit.u), t = detail::clamp01(hit.v);
+      hits.add(Hit{hit.index, s, t, w});
+      ++stats.diffuse_hits;
+      if (settings.absorption == Absorption::pattanaik) {
+        // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
+        // absorbed tally gets the matching estimator w (1 - rho) / (1 - p): its expectation is the
+        // absorbed w (1 - rho) per channel, so the bookkeeping balances in expectation. (Adding
+        // just w, as for grey surfaces where the two agree, would over-count coloured channels:
+        // E = w (1 - p) + w rho != w.)
+        const double p = patch.mean_reflectance;
+        if (!(rng.uniform() < p)) {
+          stats.absorbed_surfaces += w * (Rgb(1, 1, 1) - patch.reflectance) / (1 - p);
+          break;
+        }
+        w = w * patch.reflectance / p;
+      } else {
+        // Suppressed absorption: the photon always survives carrying the reflected fraction.
+        const Rgb reflected = w * patch.reflectance;
+        stats.absorbed_surfaces += w - reflected;
+        w = reflected;
+      }
+      dir = detail::sample_cosine(patch.frame, rng);
+      origin = patch.shape.point(s, t) + normal * offset;
+    } else if (hit.kind == SurfaceKind::sphere) {
+      // Smooth dielectric: Fresnel picks reflection or refraction; the weight is unchanged because
+      // the choice probability equals the reflected (or transmitted) fraction.
+      const Sphere& sphere = scene_.spheres[hit.index];
+      // Projected onto the sphere so the next ray starts a known distance off it.
+      const Vec3 radial = normalize(origin + dir * hit.distance - sphere.centre);
+      const Vec3 point = sphere.centre + radial * sphere.radius;
+      const double ior = sphere.ior;
+      const double cos_out = -dot(dir, radial);
+      const bool entering = cos_out > 0;
+      const Vec3 n = entering ? radial : -radial;  // faces the incident side
+      const double eta_i = entering ? 1.0 : ior, eta_t = entering ? ior : 1.0;
+      const double fresnel = fresnel_dielectric(std::abs(cos_out), eta_i, eta_t);
+      Vec3 refracted;
+      if (rng.uniform() < fresnel || !refract(dir, n, eta_i / eta_t, refracted)) {
+        dir = reflect(dir, n);
+        origin = point + n * offset;
+      } else {
+        dir = refracted;
+        origin = point - n * offset;
+      }
+    } else if (hit.kind == SurfaceKind::light) {  // emitters absorb on both sides
+      stats.absorbed_lights += w;
+      break;
+    } else {
+      stats.escaped += w;
+      ++stats.escaped_photons;
+      break;
+    }
+
+    if (settings.roulette) {
+      const double m = w.max();
+      if (m < settings.roulette_weight) {
+        const double q = m / settings.roulette_weight;  // survival probability
+        if (!(rng.uniform() < q)) {
+          ++stats.roulette_kills;  // its weight goes nowhere: survivors' w / q carry it in expectation
+          break;
+        }
+        w = w / q;
+      }
+    }
+    if (++bounces >= settings.max_path_length) {
+      stats.capped += w;
+      ++stats.capped_photons;
+      break;
+    }
+  }
+  hits.flush();
+}
 
 }  // namespace hmcrad

@@ -22,19 +22,19 @@ class UniformGrid : public HitSink {
 
   UniformGrid(const Scene& scene, int depth);
 
-  void record(const Hit& hit) override { commit(&cell_of(hit), hit.weight); }
+  void record(const Hit& hit) override { commit(&cell_of(hit), hit); }
   // record() in two steps, for the tracer: prepare() at the bounce finds the cell and starts loading
   // it, commit() after the photon's path adds the hit, so the cell's cache miss overlaps the rest of
-  // the path. commit(prepare(hit), hit.weight) == record(hit).
+  // the path. commit(prepare(hit), hit) == record(hit).
   Cell* prepare(const Hit& hit) const {
     Cell* c = &cell_of(hit);
     __builtin_prefetch(c, 1);
     return c;
   }
-  static void commit(Cell* c, const Rgb& weight) {
+  static void commit(Cell* c, const Hit& hit) {
     ++c->hits;
-    c->weight += weight;
-    c->weight_sq += weight * weight;
+    c->weight += hit.weight;
+    c->weight_sq += hit.weight * hit.weight;
   }
   void merge(const UniformGrid& other);  // same scene and depth
   void clear();

@@ -30,15 +30,18 @@ std::string reference_path(const ReferenceArgs& a) {
 
 // The two halves summed: the same grid, twice the photons; hits and weights add exactly.
 RunState combine(const RunFile& a, const RunFile& b) {
-  std::vector<Node> nodes = a.state.forest.nodes();
-  for (std::size_t i = 0; i < nodes.size(); ++i) {
-    const Node& nb = b.state.forest.node(NodeId(i));
-    nodes[i].hits += nb.hits;
-    nodes[i].weight += nb.weight;
-    nodes[i].weight_sq += nb.weight_sq;
-  }
+  if (a.state.forest.nodes() != b.state.forest.nodes())
+    throw std::runtime_error("the two reference halves have different grids");
   RunState out;
-  out.forest = Forest::from_nodes(std::move(nodes), a.state.forest.patch_count(), a.state.forest.max_depth());
+  out.forest = a.state.forest;
+  out.statistics = a.state.statistics;
+  const NodeStatistics& sb = b.state.statistics;
+  for (std::size_t i = 0; i < out.statistics.size(); ++i) {
+    out.statistics.hits[i] += sb.hits[i];
+    out.statistics.weight[i] += sb.weight[i];
+    out.statistics.weight_sq[i] += sb.weight_sq[i];
+  }
+  out.statistics.check(out.forest);
   out.photons_done = a.state.photons_done + b.state.photons_done;
   out.epochs_done = a.state.epochs_done + b.state.epochs_done;
   out.stats = a.state.stats;

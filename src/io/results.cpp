@@ -10,10 +10,11 @@
 
 namespace hmcrad {
 
-Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
+Rgb node_irradiance(const Node& node, const Rgb& weight, const Scene& scene, std::uint64_t photons,
+                    double watts_per_weight) {
   if (photons <= node.start_photon) return {};
   const double area = scene.patches[node.patch].shape.area() * node.area_fraction();
-  return node.weight * (watts_per_weight / (double(photons - node.start_photon) * area));
+  return weight * (watts_per_weight / (double(photons - node.start_photon) * area));
 }
 
 namespace {
@@ -25,18 +26,23 @@ template <class T, class F> std::vector<T> column(const std::vector<Node>& nodes
   return out;
 }
 
-template <class F> std::vector<double> rgb_column(const std::vector<Node>& nodes, F f) {
+std::vector<double> flatten(const std::vector<Rgb>& values) {
   std::vector<double> out;
-  out.reserve(nodes.size() * kChannels);
-  for (const Node& n : nodes) {
-    const Rgb v = f(n);
-    out.insert(out.end(), v.c.begin(), v.c.end());
-  }
+  out.reserve(values.size() * kChannels);
+  for (const Rgb& v : values) out.insert(out.end(), v.c.begin(), v.c.end());
   return out;
 }
 
-void write_forest(const h5::Group& g, const Forest& forest) {
-  const auto& nodes = forest.nodes();
+std::vector<Rgb> unflatten(const std::vector<double>& values) {
+  std::vector<Rgb> out(values.size() / kChannels);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    for (int c = 0; c < kChannels; ++c) out[i][c] = values[i * kChannels + c];
+  return out;
+}
+
+// The structure's arrays and the statistics' arrays side by side in one group, one row per node.
+void write_forest(const h5::Group& g, const Forest& forest, const NodeStatistics& st) {
+  const std::vector<Node> nodes = forest.nodes();
   g.set_attr("patch_count", std::int64_t(forest.patch_count()));
   g.set_attr("max_depth", std::int64_t(forest.max_depth()));
   g.write("parent", column<std::int32_t>(nodes, [](const Node& n) { return n.parent; }));
@@ -47,14 +53,14 @@ void write_forest(const h5::Group& g, const Forest& forest) {
   g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
   g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
   g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
-  g.write("hits", column<std::uint64_t>(nodes, [](const Node& n) { return n.hits; }));
-  g.write("weight", rgb_column(nodes, [](const Node& n) { return n.weight; }), kChannels);
-  g.write("weight_sq", rgb_column(nodes, [](const Node& n) { return n.weight_sq; }), kChannels);
-  g.write("preview_base", column<std::uint64_t>(nodes, [](const Node& n) { return n.preview_base; }));
-  g.write("next_stage", column<std::uint32_t>(nodes, [](const Node& n) { return n.next_stage; }));
+  g.write("hits", st.hits);
+  g.write("weight", flatten(st.weight), kChannels);
+  g.write("weight_sq", flatten(st.weight_sq), kChannels);
+  g.write("preview_base", st.preview_base);
+  g.write("next_stage", st.next_stage);
 }
 
-Forest read_forest(const h5::Group& g) {
+void read_forest(const h5::Group& g, Forest& forest, NodeStatistics& st) {
   const auto parent = g.read<std::int32_t>("parent");
   const auto first_child = g.read<std::int32_t>("first_child");
   const auto patch = g.read<std::int32_t>("patch");
@@ -63,65 +69,56 @@ Forest read_forest(const h5::Group& g) {
   const auto ix = g.read<std::uint32_t>("ix");
   const auto iy = g.read<std::uint32_t>("iy");
   const auto start = g.read<std::uint64_t>("start_photon");
-  const auto hits = g.read<std::uint64_t>("hits");
+  st.hits = g.read<std::uint64_t>("hits");
   const auto weight = g.read<double>("weight");
   const auto weight_sq = g.read<double>("weight_sq");
-  const auto base = g.read<std::uint64_t>("preview_base");
-  const auto stage = g.read<std::uint32_t>("next_stage");
+  st.preview_base = g.read<std::uint64_t>("preview_base");
+  st.next_stage = g.read<std::uint32_t>("next_stage");
   const std::size_t n = parent.size();
   for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), ix.size(), iy.size(),
-                           start.size(), hits.size(), base.size(), stage.size(), weight.size() / 3,
-                           weight_sq.size() / 3})
+                           start.size(), st.hits.size(), st.preview_base.size(), st.next_stage.size(),
+                           weight.size() / 3, weight_sq.size() / 3})
     if (size != n) g.fail("forest arrays have different lengths");
+  st.weight = unflatten(weight);
+  st.weight_sq = unflatten(weight_sq);
   std::vector<Node> nodes(n);
   for (std::size_t i = 0; i < n; ++i) {
-    Node& d = nodes[i];
-    d.parent = parent[i];
-    d.first_child = first_child[i];
-    d.patch = patch[i];
-    d.depth = depth[i];
     if (role[i] > 2) g.fail("forest has an unknown node role");
-    d.role = Role(role[i]);
-    d.ix = ix[i];
-    d.iy = iy[i];
-    d.start_photon = start[i];
-    d.hits = hits[i];
-    for (int c = 0; c < kChannels; ++c) {
-      d.weight[c] = weight[i * 3 + c];
-      d.weight_sq[c] = weight_sq[i * 3 + c];
-    }
-    d.preview_base = base[i];
-    d.next_stage = stage[i];
+    nodes[i] = Node{parent[i], first_child[i], patch[i], depth[i], Role(role[i]), ix[i], iy[i], start[i]};
   }
   try {
-    return Forest::from_nodes(std::move(nodes), int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
+    forest = Forest::from_nodes(nodes, int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
+    st.check(forest);
   } catch (const std::exception& e) {
     g.fail(std::string("inconsistent forest: ") + e.what());
   }
 }
 
 void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
+  const NodeStatistics& st = state.statistics;
   std::vector<Node> leaves;
   std::vector<std::int32_t> ids;
+  std::vector<std::uint64_t> hits;
+  std::vector<Rgb> weight, irradiance, radiosity;
   for (NodeId id : state.forest.current_nodes()) {
-    leaves.push_back(state.forest.node(id));
+    const Node n = state.forest.node(id);
+    leaves.push_back(n);
     ids.push_back(id);
+    hits.push_back(st.hits[id]);
+    weight.push_back(st.weight[id]);
+    irradiance.push_back(node_irradiance(n, st.weight[id], scene, state.photons_done, meta.watts_per_weight));
+    radiosity.push_back(scene.patches[n.patch].reflectance * irradiance.back());
   }
-  auto irradiance = [&](const Node& n) {
-    return node_irradiance(n, scene, state.photons_done, meta.watts_per_weight);
-  };
   g.write("node", ids);
   g.write("patch", column<std::int32_t>(leaves, [](const Node& n) { return n.patch; }));
   g.write("depth", column<std::uint8_t>(leaves, [](const Node& n) { return n.depth; }));
   std::vector<double> bounds;
   for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
   g.write("bounds", bounds, 4);
-  g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
-  g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
-  g.write("irradiance", rgb_column(leaves, irradiance), kChannels);
-  g.write("radiosity",
-          rgb_column(leaves, [&](const Node& n) { return scene.patches[n.patch].reflectance * irradiance(n); }),
-          kChannels);
+  g.write("hits", hits);
+  g.write("weight", flatten(weight), kChannels);
+  g.write("irradiance", flatten(irradiance), kChannels);
+  g.write("radiosity", flatten(radiosity), kChannels);
 }
 
 void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
@@ -197,7 +194,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
 
-  write_forest(f.create_group("forest"), state.forest);
+  write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
@@ -292,7 +289,7 @@ RunFile read_run_file(const std::string& path) {
     RunState& st = out.state;
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
-    st.forest = read_forest(f.open_group("forest"));
+    read_forest(f.open_group("forest"), st.forest, st.statistics);
     st.history = read_history(f);
     st.stats.data = f.open_group("stats").read<std::uint64_t>("exact");
     if (st.stats.data.size() != ExactStats().data.size()) throw InputError(path + ": stats have the wrong length");

@@ -38,7 +38,9 @@ struct RunFile {
 // Throws InputError("FILE: ...") on a missing, truncated, foreign or newer-format file.
 RunFile read_run_file(const std::string& path);
 
-// Per-node irradiance (W/m^2 per channel) over the photons the node has seen; radiosity = rho * E.
-Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
+// Per-node irradiance (W/m^2 per channel) from the node's summed weight over the photons it has seen;
+// radiosity = rho * E.
+Rgb node_irradiance(const Node& node, const Rgb& weight, const Scene& scene, std::uint64_t photons,
+                    double watts_per_weight);
 
 }  // namespace hmcrad

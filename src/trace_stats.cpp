@@ -1,19 +1,22 @@
-#include "hmcrad/tally.hpp"
+// Energy bookkeeping: per photon, and summed exactly in fixed point.
+#include "hmcrad/trace_stats.hpp"
+
+#include "hmcrad/statistics.hpp"
 
 namespace hmcrad {
 
-void EpochTally::add_to(Forest& forest) const {
-  const std::size_t nodes = data_.size() / kFields;
-  for (std::size_t id = 0; id < nodes; ++id) {
-    const std::uint64_t* f = &data_[id * kFields];
-    if (f[0] == 0) continue;
-    Rgb w, w2;
-    for (int c = 0; c < kChannels; ++c) {
-      w[c] = from_fixed(f[1 + c]);
-      w2[c] = from_fixed(f[1 + kChannels + c]);
-    }
-    forest.add(static_cast<NodeId>(id), f[0], w, w2);
-  }
+void TraceStats::merge(const TraceStats& o) {
+  photons += o.photons;
+  rays += o.rays;
+  diffuse_hits += o.diffuse_hits;
+  capped_photons += o.capped_photons;
+  escaped_photons += o.escaped_photons;
+  roulette_kills += o.roulette_kills;
+  emitted += o.emitted;
+  absorbed_surfaces += o.absorbed_surfaces;
+  absorbed_lights += o.absorbed_lights;
+  escaped += o.escaped;
+  capped += o.capped;
 }
 
 namespace {
@@ -29,6 +32,10 @@ void ExactStats::add(const TraceStats& photon) {
   for (int i = 0; i < kCounts; ++i) data[i] += photon.*kCountFields[i];
   for (int e = 0; e < kEnergies; ++e)
     for (int c = 0; c < kChannels; ++c) data[kCounts + e * kChannels + c] += to_fixed((photon.*kEnergyFields[e])[c]);
+}
+
+void ExactStats::merge(const ExactStats& other) {
+  for (std::size_t i = 0; i < data.size(); ++i) data[i] += other.data[i];
 }
 
 TraceStats ExactStats::totals() const {

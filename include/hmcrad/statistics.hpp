@@ -1,0 +1,95 @@
+#pragma once
+// What the tracer counts per node, apart from the forest's structure: the epoch tally the ranks collect
+// (exact fixed-point integers, one row of fields per node) and the statistics only the root holds (the
+// sums since each node started, and the refinement bookkeeping). Structure of arrays: one array per
+// statistic, indexed by NodeId, the same ids as the forest's.
+//
+// Weights are accumulated as fixed-point integers (2^-32 resolution on relative weights <= 1, see
+// Tracer::watts_per_weight), so the sum over ranks and threads is exact and independent of how photons
+// were shared among them; the root converts once, in node-id order, when it adds an epoch.
+#include <cstdint>
+#include <vector>
+
+#include "hmcrad/hit.hpp"
+#include "hmcrad/quadtree.hpp"
+
+namespace hmcrad {
+
+inline constexpr double kFixedPointScale = 0x1p32;
+
+inline std::uint64_t to_fixed(double w) { return static_cast<std::uint64_t>(w * kFixedPointScale + 0.5); }
+inline double from_fixed(std::uint64_t f) { return static_cast<double>(f) / kFixedPointScale; }
+
+// The exact fields one hit adds to its node's tally row. A new per-node statistic adds its fields
+// here, its value in tally_hit, and its column in NodeStatistics (filled in NodeStatistics::add).
+struct TallyFields {
+  static constexpr int kHits = 0;                        // 1 per hit
+  static constexpr int kWeight = kHits + 1;              // kChannels fields: w in fixed point
+  static constexpr int kWeightSq = kWeight + kChannels;  // kChannels fields: w^2 in fixed point
+  static constexpr int kCount = kWeightSq + kChannels;   // fields per node
+};
+
+inline void tally_hit(const Hit& hit, std::uint64_t* row) {
+  row[TallyFields::kHits] += 1;
+  for (int c = 0; c < kChannels; ++c) {
+    row[TallyFields::kWeight + c] += to_fixed(hit.weight[c]);
+    row[TallyFields::kWeightSq + c] += to_fixed(hit.weight[c] * hit.weight[c]);
+  }
+}
+
+// One epoch's hits per node of the current structure: TallyFields::kCount integers per node.
+class EpochTally {
+ public:
+  static constexpr int kFields = TallyFields::kCount;
+
+  void reset(std::size_t node_count) { data_.assign(node_count * kFields, 0); }
+  std::size_t node_count() const { return data_.size() / kFields; }
+  void record(NodeId id, const Hit& hit) { tally_hit(hit, row(id)); }
+  void prefetch(NodeId id) const { __builtin_prefetch(row(id), 1); }
+  std::uint64_t* row(NodeId id) { return &data_[static_cast<std::size_t>(id) * kFields]; }
+  const std::uint64_t* row(NodeId id) const { return &data_[static_cast<std::size_t>(id) * kFields]; }
+  // Adds another tally of the same structure, exactly (a thread's, a rank's).
+  void merge(const EpochTally& other);
+
+  std::vector<std::uint64_t>& data() { return data_; }
+  const std::vector<std::uint64_t>& data() const { return data_; }
+
+ private:
+  std::vector<std::uint64_t> data_;
+};
+
+// The root's statistics of every node, received since the node's start_photon.
+struct NodeStatistics {
+  std::vector<std::uint64_t> hits;
+  std::vector<Rgb> weight;     // sum of hit weights per channel
+  std::vector<Rgb> weight_sq;  // sum of squared hit weights per channel (for the variance criterion)
+  // Hits a node had when its current preview children were created; hits - preview_base is what the
+  // children have seen between them.
+  std::vector<std::uint64_t> preview_base;
+  std::vector<std::uint32_t> next_stage;  // index into the stage table of the next test (refine.hpp)
+
+  std::size_t size() const { return hits.size(); }
+  // Grows to `nodes` entries; new nodes start empty (what a node created by a split has seen).
+  void resize(std::size_t nodes);
+
+  // Adds a hit total at node `id` (a deepest node) to it and to all of its ancestors.
+  void add(const Forest& forest, NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq);
+  // Adds an epoch's (reduced) tally to its nodes and their ancestors, in id order.
+  void add(const Forest& forest, const EpochTally& tally);
+  // After forest.split(id): the previews that became current keep what they collected (already a
+  // valid estimate of their own radiosity) and start their stage table again; new nodes start empty.
+  void after_split(const Forest& forest, NodeId id);
+
+  // Validates against the structure (checkpoint, results file): one entry per node, finite sums,
+  // preview_base <= hits and each node's children holding exactly hits - preview_base. Throws
+  // std::runtime_error naming the node and the broken invariant.
+  void check(const Forest& forest) const;
+};
+
+// Splits `id` on the root, structure and statistics together.
+inline void split(Forest& forest, NodeStatistics& statistics, NodeId id, std::uint64_t photon_now) {
+  forest.split(id, photon_now);
+  statistics.after_split(forest, id);
+}
+
+}  // namespace hmcrad

@@ -1,0 +1,79 @@
+// Epoch tallies and the root's node statistics: adding epochs, splits and validation.
+#include "hmcrad/statistics.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace hmcrad {
+
+void EpochTally::merge(const EpochTally& other) {
+  if (other.data_.size() != data_.size()) throw std::logic_error("EpochTally::merge: different structures");
+  for (std::size_t i = 0; i < data_.size(); ++i) data_[i] += other.data_[i];
+}
+
+void NodeStatistics::resize(std::size_t nodes) {
+  hits.resize(nodes, 0);
+  weight.resize(nodes);
+  weight_sq.resize(nodes);
+  preview_base.resize(nodes, 0);
+  next_stage.resize(nodes, 0);
+}
+
+void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const Rgb& w, const Rgb& w2) {
+  for (; id != kNoNode; id = forest.parent(id)) {
+    hits[id] += h;
+    weight[id] += w;
+    weight_sq[id] += w2;
+  }
+}
+
+void NodeStatistics::add(const Forest& forest, const EpochTally& tally) {
+  const auto nodes = static_cast<NodeId>(tally.node_count());
+  for (NodeId id = 0; id < nodes; ++id) {
+    const std::uint64_t* f = tally.row(id);
+    if (f[TallyFields::kHits] == 0) continue;
+    Rgb w, w2;
+    for (int c = 0; c < kChannels; ++c) {
+      w[c] = from_fixed(f[TallyFields::kWeight + c]);
+      w2[c] = from_fixed(f[TallyFields::kWeightSq + c]);
+    }
+    add(forest, id, f[TallyFields::kHits], w, w2);
+  }
+}
+
+void NodeStatistics::after_split(const Forest& forest, NodeId id) {
+  resize(forest.size());
+  const NodeId first = forest.first_child(id);
+  for (NodeId child = first; child < first + 4; ++child) {
+    preview_base[child] = hits[child];
+    next_stage[child] = 0;
+  }
+}
+
+namespace {
+[[noreturn]] void corrupt(NodeId id, const std::string& what) {
+  throw std::runtime_error("corrupt statistics: node " + std::to_string(id) + ": " + what);
+}
+}  // namespace
+
+void NodeStatistics::check(const Forest& forest) const {
+  const std::size_t n = forest.size();
+  if (hits.size() != n || weight.size() != n || weight_sq.size() != n || preview_base.size() != n ||
+      next_stage.size() != n)
+    throw std::runtime_error("corrupt statistics: " + std::to_string(hits.size()) + " entries for " +
+                             std::to_string(n) + " nodes");
+  for (NodeId id = 0; id < static_cast<NodeId>(n); ++id) {
+    if (preview_base[id] > hits[id]) corrupt(id, "preview_base exceeds hits");
+    if (!is_finite(Vec3(weight[id][0], weight[id][1], weight[id][2])) ||
+        !is_finite(Vec3(weight_sq[id][0], weight_sq[id][1], weight_sq[id][2])))
+      corrupt(id, "non-finite weight");
+    if (!forest.has_children(id)) continue;
+    std::uint64_t child_hits = 0;
+    for (int c = 0; c < 4; ++c) child_hits += hits[forest.first_child(id) + c];
+    if (child_hits != hits[id] - preview_base[id])
+      corrupt(id, "children hold " + std::to_string(child_hits) + " hits, expected hits - preview_base = " +
+                      std::to_string(hits[id] - preview_base[id]));
+  }
+}
+
+}  // namespace hmcrad
