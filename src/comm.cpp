@@ -18,23 +18,71 @@ bool Comm::launched_by_mpi() {
   return false;
 }
 
+struct Comm::Window {
+  MPI_Win win = MPI_WIN_NULL;
+  std::uint64_t* counter = nullptr;  // on the root
+};
+
 Comm::Comm(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);
   if (!initialised && !launched_by_mpi()) return;  // one rank, no MPI
   if (!initialised) {
-    MPI_Init(argc, argv);
+    // Serialised: only the counter is used from several threads, behind mpi_mutex_.
+    int provided = 0;
+    MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided);
     owns_mpi_ = true;
   }
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  if (size_ == 1) return;
+  window_ = std::make_unique<Window>();
+  const MPI_Aint bytes = is_root() ? MPI_Aint(sizeof(std::uint64_t)) : 0;
+  MPI_Win_allocate(bytes, sizeof(std::uint64_t), MPI_INFO_NULL, MPI_COMM_WORLD, &window_->counter, &window_->win);
+  if (is_root()) *window_->counter = 0;
+  MPI_Barrier(MPI_COMM_WORLD);          // the counter is 0 before anyone reads it
+  MPI_Win_lock_all(0, window_->win);  // one passive-target access epoch for the whole run
 }
 
 Comm::~Comm() {
+  if (window_) {
+    MPI_Win_unlock_all(window_->win);
+    MPI_Win_free(&window_->win);
+  }
   int finalised = 0;
   if (!owns_mpi_) return;
   MPI_Finalized(&finalised);
   if (!finalised) MPI_Finalize();
+}
+
+std::uint64_t Comm::fetch_add_counter(std::uint64_t n) const {
+  if (!window_) return local_counter_.fetch_add(n, std::memory_order_relaxed);
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
+  std::uint64_t before = 0;
+  MPI_Fetch_and_op(&n, &before, MPI_UINT64_T, 0, 0, MPI_SUM, window_->win);
+  MPI_Win_flush(0, window_->win);
+  return before;
+}
+
+void Comm::reset_counter() const {
+  if (!window_) {
+    local_counter_.store(0, std::memory_order_relaxed);
+    return;
+  }
+  const std::uint64_t zero = 0;
+  std::uint64_t before = 0;
+  MPI_Fetch_and_op(&zero, &before, MPI_UINT64_T, 0, 0, MPI_REPLACE, window_->win);
+  MPI_Win_flush(0, window_->win);
+}
+
+std::vector<std::uint64_t> Comm::gather(std::uint64_t value) const {
+  std::vector<std::uint64_t> out(is_root() ? std::size_t(size_) : 0);
+  if (size_ == 1) {
+    out[0] = value;
+    return out;
+  }
+  MPI_Gather(&value, 1, MPI_UINT64_T, out.data(), 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  return out;
 }
 
 void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {

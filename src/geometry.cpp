@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -114,8 +115,6 @@ double scene_extent(const Scene& scene) {
   return e;
 }
 
-double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
-
 }  // namespace
 
 void enable_ftz_daz() {
@@ -171,7 +170,12 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
     : source_(scene), sphere_mode_(sphere_mode), lookup_(std::make_unique<Lookup>()) {
   // One rank is one process with one tracing thread: no Embree worker threads, no pinning (pinning put
   // two ranks on one core, see MEASURED.md).
-  device_ = rtcNewDevice("threads=1,set_affinity=0");
+  // HMCRAD_EMBREE_CONFIG is appended to Embree's device configuration, e.g. "isa=avx2" or
+  // "isa=sse4.2" to use the kernels of another CPU type: results do not depend on them
+  // (tests/e2e/rank_identity.sh checks), only speed does. Threads are the run's, not Embree's.
+  std::string config = "threads=1,set_affinity=0";
+  if (const char* extra = std::getenv("HMCRAD_EMBREE_CONFIG"); extra && *extra) config += std::string(",") + extra;
+  device_ = rtcNewDevice(config.c_str());
   if (!device_) throw std::runtime_error("Embree: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(device_, embree_error, nullptr);
   scene_ = rtcNewScene(device_);
@@ -182,12 +186,14 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
   for (const Patch& p : scene.patches) {
     shapes.push_back(p.shape);
     lookup_->patch_normal.push_back(p.shape.normal());
+    patch_plane_.push_back(ShapePlane::of(p.shape));
   }
   add_quads(shapes, SurfaceKind::patch);
   shapes.clear();
   for (const Light& l : scene.lights) {
     shapes.push_back(l.shape);
     lookup_->light_normal.push_back(l.shape.normal());
+    light_plane_.push_back(ShapePlane::of(l.shape));
   }
   add_quads(shapes, SurfaceKind::light);
   add_spheres();
@@ -240,10 +246,18 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
   RTCRayHit rh = embree_ray(origin, dir, tmin, tmax);
   rtcIntersect1(scene_, &context, &rh);
 
+  double s = rh.hit.u, t = rh.hit.v;
   if (rh.hit.geomID != kInvalid) {
     result.kind = kind_of_geom_[rh.hit.geomID];
     result.index = static_cast<int>(rh.hit.primID);
     result.distance = rh.ray.tfar;
+    // As in nearest(): only the shape comes from Embree.
+    if (result.kind == SurfaceKind::patch || result.kind == SurfaceKind::light) {
+      const ShapePlane& plane = result.kind == SurfaceKind::patch ? patch_plane_[std::size_t(result.index)]
+                                                                  : light_plane_[std::size_t(result.index)];
+      double d;
+      if (plane.solve(origin, dir, d, s, t)) result.distance = d;
+    }
   }
   switch (result.kind) {
     case SurfaceKind::patch:
@@ -252,8 +266,8 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
       const Parallelogram& q = is_patch ? source_.patches[result.index].shape : source_.lights[result.index].shape;
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
-      result.s = clamp01(rh.hit.u);
-      result.t = clamp01(rh.hit.v);
+      result.s = std::clamp(s, 0.0, 1.0);
+      result.t = std::clamp(t, 0.0, 1.0);
       result.point = q.point(result.s, result.t);
       result.normal = is_patch ? lookup_->patch_normal[result.index] : lookup_->light_normal[result.index];
       break;

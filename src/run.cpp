@@ -1,12 +1,18 @@
 #include "hmcrad/run.hpp"
 
+#include <sched.h>
+
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include <cereal/archives/portable_binary.hpp>
 #include <cereal/types/vector.hpp>
@@ -126,18 +132,6 @@ struct Loop {
     measuring_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
   }
 
-  void trace_epoch(const Tracer& tracer, std::uint64_t first, std::uint64_t last, EpochTally& tally,
-                   ExactStats& stats) const {
-    const std::uint64_t n = last - first, p = std::uint64_t(comm.size()), r = std::uint64_t(comm.rank());
-    const std::uint64_t mine_first = first + n * r / p, mine_last = first + n * (r + 1) / p;
-    TallySink sink(state.forest, tally);
-    for (std::uint64_t i = mine_first; i < mine_last; ++i) {
-      TraceStats photon;
-      tracer.trace(i, sink, photon);
-      stats.add(photon);
-    }
-  }
-
   void load_reference(const std::string& path) {
     if (path == "closed-form") {
       reference = std::make_unique<ReferenceSamples>(scene, closed_form_field(scene));
@@ -164,6 +158,9 @@ struct Loop {
     auto last_checkpoint = start;
     std::uint64_t epochs_since_checkpoint = 0;
     EpochTally tally;
+    const int threads = options.threads > 0 ? options.threads : default_threads();
+    const SlowDown slow = test_slow_down(comm.rank());
+    std::uint64_t traced = 0;  // photons this rank traced
     progress.update(state.photons_done, state.forest.current_nodes().size());
     while (state.photons_done < total) {
       // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
@@ -172,7 +169,7 @@ struct Loop {
                                     : epoch_end(state.photons_done, total, scene.settings.epoch_photons);
       tally.reset(state.forest.size());
       ExactStats stats;
-      trace_epoch(tracer, state.photons_done, end, tally, stats);
+      traced += trace_epoch(comm, tracer, state.forest, {state.photons_done, end, threads, slow}, tally, stats);
       const std::uint64_t splits =
           close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion, scene.settings.max_nodes, end);
       state.photons_done = end;
@@ -208,11 +205,12 @@ struct Loop {
       }
     }
     progress.finish(state.photons_done, state.forest.current_nodes().size());
-    if (comm.is_root()) finish();
+    const std::vector<std::uint64_t> per_rank = comm.gather(traced);
+    if (comm.is_root()) finish(per_rank, threads);
     return 0;
   }
 
-  void finish() const {
+  void finish(const std::vector<std::uint64_t>& per_rank, int threads) const {
     write_run_file(options.out, false, scene, meta, state);
     std::error_code ec;
     std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
@@ -220,6 +218,10 @@ struct Loop {
     std::printf("hmcrad: wrote %s: %zu leaves, %zu nodes, %llu photons, %.2f s on %d rank(s)\n",
                 options.out.c_str(), state.forest.current_nodes().size(), state.forest.size(),
                 (unsigned long long)state.photons_done, state.seconds, comm.size());
+    // Which rank traced what depends on their speed (chunks are taken at run time); the result does not.
+    std::string shares;
+    for (std::uint64_t n : per_rank) shares += " " + std::to_string(n);
+    std::printf("hmcrad: photons traced this segment per rank (%d thread(s) each):%s\n", threads, shares.c_str());
     if (t.capped_photons)
       std::printf("hmcrad: %llu photons were ended by the path-length cap (max_path_length = %d)\n",
                   (unsigned long long)t.capped_photons, scene.settings.max_path_length);
@@ -234,6 +236,81 @@ struct Loop {
 };
 
 }  // namespace
+
+int default_threads() {
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+SlowDown test_slow_down(int rank) {
+  const char* v = std::getenv("HMCRAD_TEST_SLOW_RANK");
+  SlowDown slow;
+  int r = -1;
+  if (v && std::sscanf(v, "%d:%lf", &r, &slow.microseconds_per_photon) == 2 && r == rank) return slow;
+  return {};
+}
+
+namespace {
+
+// Chunks small enough that the last ones even out the ranks' and threads' finishing times, large
+// enough that taking one (a one-sided atomic over MPI) is rare next to tracing it: about 16 per
+// worker in an epoch, between 64 and 4096 photons.
+std::uint64_t chunk_size(std::uint64_t photons, std::uint64_t workers) {
+  return std::clamp<std::uint64_t>(photons / (16 * workers), 64, 4096);
+}
+
+}  // namespace
+
+std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& forest, const EpochWork& work,
+                          EpochTally& tally, ExactStats& stats) {
+  const std::uint64_t photons = work.last - work.first;
+  const int threads = std::max(1, work.threads);
+  const std::uint64_t chunk = chunk_size(photons, std::uint64_t(comm.size()) * std::uint64_t(threads));
+  std::vector<EpochTally> tallies(std::size_t(threads - 1));
+  std::vector<ExactStats> thread_stats(std::size_t(threads - 1));
+  std::vector<std::uint64_t> traced(std::size_t(threads), 0);
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
+  const auto worker = [&](int t, EpochTally& my_tally, ExactStats& my_stats) {
+    try {
+      enable_ftz_daz();  // per thread, as Embree asks
+      TallySink sink(forest, my_tally);
+      for (;;) {
+        const std::uint64_t at = comm.fetch_add_counter(chunk);
+        if (at >= photons) break;
+        const std::uint64_t end = std::min(photons, at + chunk);
+        if (work.slow.microseconds_per_photon > 0)
+          std::this_thread::sleep_for(
+              std::chrono::duration<double, std::micro>(work.slow.microseconds_per_photon * double(end - at)));
+        for (std::uint64_t i = work.first + at; i < work.first + end; ++i) {
+          TraceStats photon;
+          tracer.trace(i, sink, photon);
+          my_stats.add(photon);
+        }
+        traced[std::size_t(t)] += end - at;
+      }
+    } catch (...) {
+      errors[std::size_t(t)] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    tallies[std::size_t(t - 1)].reset(tally.node_count());
+    pool.emplace_back(worker, t, std::ref(tallies[std::size_t(t - 1)]), std::ref(thread_stats[std::size_t(t - 1)]));
+  }
+  worker(0, tally, stats);
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+  // Exact integer sums: the order does not change them; thread order keeps it plain.
+  for (int t = 1; t < threads; ++t) {
+    tally.merge(tallies[std::size_t(t - 1)]);
+    stats.merge(thread_stats[std::size_t(t - 1)]);
+  }
+  std::uint64_t total = 0;
+  for (std::uint64_t n : traced) total += n;
+  return total;
+}
 
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now) {
@@ -251,6 +328,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
     std::vector<NodeId> splits;
     if (criterion) splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine);
     bytes = serialise_splits(splits);
+    comm.reset_counter();  // every rank has stopped taking chunks (the reduce is done); none starts before the broadcast
   }
   const auto t2 = Clock::now();
   comm.broadcast(bytes);

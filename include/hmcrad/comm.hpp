@@ -1,7 +1,10 @@
 #pragma once
 // The one place MPI lives. The physics and the epoch loop talk to this small interface: a run on one
 // rank goes through exactly the same calls as a run on many.
+#include <atomic>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -26,6 +29,17 @@ class Comm {
   int size() const { return size_; }
   bool is_root() const { return rank_ == 0; }
 
+  // The epoch's photon counter, shared by every rank and thread: returns its value and adds n, so each
+  // caller gets the next chunk [value, value + n) of the epoch's photons and a faster rank simply takes
+  // more chunks (dynamic load balance). Over MPI a one-sided MPI_Fetch_and_op on a counter held by
+  // the root; callable from several threads of a rank at once (the calls are serialised).
+  std::uint64_t fetch_add_counter(std::uint64_t n) const;
+  // Sets the counter back to 0. Root only, and only while no rank can be using it: after the epoch's
+  // reduce (every rank has finished taking chunks) and before the broadcast that starts the next.
+  void reset_counter() const;
+  // Every rank's value, in rank order, on the root (empty elsewhere).
+  std::vector<std::uint64_t> gather(std::uint64_t value) const;
+
   // Element-wise exact integer sum onto the root; other ranks' buffers are left unspecified.
   void reduce_sum_to_root(std::vector<std::uint64_t>& data) const;
   // Root's bytes to every rank (size first, then content).
@@ -39,6 +53,10 @@ class Comm {
  private:
   int rank_ = 0, size_ = 1;
   bool owns_mpi_ = false;  // this object initialised MPI, so it finalises it
+  struct Window;           // the counter's MPI window (several ranks only)
+  std::unique_ptr<Window> window_;
+  mutable std::atomic<std::uint64_t> local_counter_{0};  // the counter on one rank
+  mutable std::mutex mpi_mutex_;                         // serialises the threads' MPI calls
 };
 
 }  // namespace hmcrad

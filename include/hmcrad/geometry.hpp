@@ -34,7 +34,33 @@ struct NearestHit {
   SurfaceKind kind = SurfaceKind::none;
   int index = -1;       // into Scene::patches, ::lights or ::spheres
   double distance = std::numeric_limits<double>::infinity();
-  float u = 0, v = 0;   // patches and lights: Embree's (u, v), i.e. the patch's (s, t), not clamped
+  double s = 0, t = 0;  // patches and lights: the shape's (s, t), not clamped (see ShapePlane)
+};
+
+// A patch's or light's plane, for recomputing a hit in double: Embree says which shape a ray hit, and
+// the distance, point and (s, t) come from the ray and this plane, so they do not depend on which of
+// Embree's kernels (SSE, AVX2, AVX-512: CPU types differ across a cluster) found the hit. The same
+// formula serves parallelograms and triangles: point = origin + s edge_u + t edge_v.
+struct ShapePlane {
+  Vec3 origin, edge_u, edge_v, n;  // n = edge_u x edge_v (not normalised)
+  double inv_nn = 0;               // 1 / |n|^2
+
+  static ShapePlane of(const Shape& shape) {
+    ShapePlane p{shape.origin, shape.edge_u, shape.edge_v, cross(shape.edge_u, shape.edge_v), 0};
+    p.inv_nn = 1.0 / dot(p.n, p.n);
+    return p;
+  }
+  // Solves origin + d dir = this->origin + s edge_u + t edge_v; false when the ray is parallel to
+  // the plane (Embree then reported a grazing hit, and its own values stand).
+  bool solve(const Vec3& o, const Vec3& dir, double& distance, double& s, double& t) const {
+    const double denom = dot(dir, n);
+    if (!(std::abs(denom) > 0.0)) return false;
+    distance = dot(origin - o, n) / denom;
+    const Vec3 q = o + dir * distance - origin;
+    s = dot(cross(q, edge_v), n) * inv_nn;
+    t = dot(cross(edge_u, q), n) * inv_nn;
+    return true;
+  }
 };
 
 // One ray as the tracer handed it to Embree (for the bare-Embree benchmark).
@@ -130,6 +156,7 @@ class Geometry {
   const Sphere* analytic_spheres_ = nullptr;  // the scene's spheres when solved outside Embree, else none
   std::size_t analytic_sphere_count_ = 0;
   std::vector<SurfaceKind> kind_of_geom_;      // by Embree geomID
+  std::vector<ShapePlane> patch_plane_, light_plane_;  // by index, for the hits recomputed in double
   struct Lookup;  // per-surface normals
   std::unique_ptr<Lookup> lookup_;
 };
@@ -155,9 +182,15 @@ inline NearestHit Geometry::nearest(const Vec3& origin, const Vec3& dir) const {
   if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
     hit.kind = kind_of_geom_[rh.hit.geomID];
     hit.index = static_cast<int>(rh.hit.primID);
-    hit.distance = rh.ray.tfar;
-    hit.u = rh.hit.u;
-    hit.v = rh.hit.v;
+    // Only which shape was hit comes from Embree; the rest is recomputed in double (ShapePlane).
+    const ShapePlane* plane = hit.kind == SurfaceKind::patch   ? &patch_plane_[std::size_t(hit.index)]
+                              : hit.kind == SurfaceKind::light ? &light_plane_[std::size_t(hit.index)]
+                                                               : nullptr;
+    if (!plane || !plane->solve(origin, dir, hit.distance, hit.s, hit.t)) {
+      hit.distance = rh.ray.tfar;
+      hit.s = rh.hit.u;
+      hit.t = rh.hit.v;
+    }
   }
   return hit;
 }

@@ -12,6 +12,7 @@
 #include "hmcrad/scene.hpp"
 #include "hmcrad/statistics.hpp"
 #include "hmcrad/trace_stats.hpp"
+#include "hmcrad/transport.hpp"
 
 namespace hmcrad {
 
@@ -23,8 +24,33 @@ struct RunOptions {
   std::uint64_t checkpoint_every_epochs = 0;
   double checkpoint_seconds = 0;
   bool quiet = false;
-  std::string reference;                   // record the error against this reference (issue 6)
+  std::string reference;                   // record the error against this reference
+  int threads = 0;                         // tracing threads per rank (0 = the cores this rank may use)
 };
+
+// The cores this process may run on (its CPU affinity mask): the default thread count.
+int default_threads();
+
+// Test-only: HMCRAD_TEST_SLOW_RANK=R:US makes rank R sleep US microseconds per photon it takes, to show
+// that the load balance gives a slow rank fewer photons and the result stays the same.
+struct SlowDown {
+  double microseconds_per_photon = 0;
+};
+SlowDown test_slow_down(int rank);
+
+// One rank's part of an epoch: photons [first, last) of the run, taken in chunks from the counter
+// every rank shares (Comm::fetch_add_counter), by `threads` threads sharing the forest and tracer.
+struct EpochWork {
+  std::uint64_t first = 0, last = 0;
+  int threads = 1;
+  SlowDown slow;
+};
+
+// Traces this rank's chunks into `tally` (sized to the forest) and `stats`; each thread fills its own
+// tally, added in thread order (exact integers: the sum is the same for any ranks x threads). Returns
+// the photons this rank traced.
+std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& forest, const EpochWork& work,
+                          EpochTally& tally, ExactStats& stats);
 
 // Closes one epoch on every rank of `comm`: sums the tally and the energy bookkeeping exactly onto the
 // root, which adds them to its statistics and decides (criterion null: a uniform grid, no decisions);

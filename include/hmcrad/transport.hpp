@@ -62,7 +62,7 @@ class Tracer {
 
 namespace detail {
 
-inline double clamp01(float x) { return std::clamp(static_cast<double>(x), 0.0, 1.0); }
+inline double clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
 
 // Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
 // lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
@@ -188,7 +188,7 @@ void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
       }
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
-      const double s = detail::clamp01(hit.u), t = detail::clamp01(hit.v);
+      const double s = detail::clamp01(hit.s), t = detail::clamp01(hit.t);
       hits.add(Hit{hit.index, s, t, w});
       ++stats.diffuse_hits;
       if (settings.absorption == Absorption::pattanaik) {

@@ -110,7 +110,13 @@ if [[ $resume_given -eq 0 && -s $checkpoint ]]; then
 fi
 
 # --- run, forwarding stop signals ---------------------------------------------------------------------
-read -r -a launcher <<<"${HMCRAD_MPIRUN:-mpirun -np ${SLURM_NTASKS:-1}}"
+# Hybrid jobs (--cpus-per-task=C): each rank gets C cores and as many tracing threads.
+default_launcher="mpirun -np ${SLURM_NTASKS:-1}"
+if [[ -n ${SLURM_CPUS_PER_TASK:-} && ${SLURM_CPUS_PER_TASK} -gt 1 ]]; then
+  default_launcher+=" --map-by slot:pe=$SLURM_CPUS_PER_TASK"
+  [[ " ${extra[*]} " == *" --threads "* ]] || extra+=(--threads "$SLURM_CPUS_PER_TASK")
+fi
+read -r -a launcher <<<"${HMCRAD_MPIRUN:-$default_launcher}"
 stop_signal=
 forward() {  # forward SIG: ask the ranks (through mpirun) to checkpoint and stop
   stop_signal=$1

@@ -57,6 +57,9 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
   cmd->add_option("--reference", args->options.reference,
                   "Reference result (or 'closed-form' for open-floor): record the error at 1,2,3,5 x 10^k photons")
       ->check(CLI::ExistingFile | CLI::IsMember({"closed-form"}));
+  cmd->add_option("--threads,-t", args->options.threads,
+                  "Tracing threads per rank (default: the cores this rank may use); results do not depend on it")
+      ->check(CLI::Range(1, 4096));
   cmd->add_flag("--quiet,-q", args->options.quiet, "No progress output");
   cmd->footer("SIGTERM or SIGUSR1 checkpoints at the next epoch boundary and exits with code 75.\n"
               "Run on several ranks with: mpirun -np P hmcrad run SCENE.toml");
