@@ -1,53 +1,95 @@
 #!/usr/bin/env bash
-# Issue-4 benchmarks (printed figures, not tests): 1 rank vs 2 ranks on scene1 with 10^7 photons, the
-# share of wall time in the epoch exchange (reduce + decide + broadcast), bytes per epoch, the raw
-# reduce/broadcast cost on this machine, and the effect of the epoch size on error at equal photons.
-# Usage: scripts/bench-scaling.sh [photons=1e7]   (run on an otherwise idle machine; repeat, compare within one run)
+# Throughput and scaling benchmarks (printed figures, not tests). Whole processes, paired and
+# alternated, medians; the machine's load average is printed beside each set, since other work on the
+# machine moves every figure.
+#   1. scene1, 10^7 photons: 2 ranks vs 1 rank, and 1 rank x 2 threads vs 1 x 1; exchange share
+#   2. the 2006-patch scene (scripts/make-boxes-scene.py), 3 x 10^6 photons: 2 ranks vs 1; exchange share
+#   3. the office scene, when its generator is there: 2 ranks vs 1; exchange share
+#   4. start-up: a 1-photon run of open-floor outside mpirun
+#   5. the raw exchange cost (bench_reduce) and the tracer against bare Embree (bench_throughput)
+# Usage: scripts/bench-scaling.sh [repeats=3] [scene1 photons=1e7] [boxes photons=3e6]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh release >/dev/null
 source scripts/mpi-env.sh
 bin=build/release/hmcrad
-photons=${1:-10000000}
+repeats=${1:-3}
+photons=${2:-10000000}
+box_photons=${3:-3000000}
 work=$(mktemp -d /tmp/hmcrad-bench.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 py=/usr/bin/python3
+load() { echo "(load average $(cut -d' ' -f1-3 /proc/loadavg))"; }
 
-echo "== raw exchange cost (bench_reduce, 2 ranks)"
-mpirun -np 2 build/release/bench_reduce
-
-echo "== scaling: scene1, $photons photons, default epochs (alternating, 2 repetitions)"
-for rep in 1 2; do
-  for np in 1 2; do
-    mpirun -np $np $bin run config/scene1.toml --photons "$photons" --out "$work/np$np-$rep.h5" -q >/dev/null
+# pair NAME SCENE PHOTONS "LAYOUT_A" "LAYOUT_B": LAYOUT = "ranks threads"; runs A and B alternately,
+# `repeats` times, and prints the medians, the speed-up and B's exchange share.
+pair() {
+  local name=$1 scene=$2 n=$3 a=$4 b=$5
+  echo "== $name: $n photons, $a vs $b (ranks threads), $repeats alternating pairs $(load)"
+  for rep in $(seq "$repeats"); do
+    for layout in "$a" "$b"; do
+      read -r np threads <<<"$layout"
+      mpirun -np "$np" $bin run "$scene" --photons "$n" --threads "$threads" \
+        --out "$work/$name-${np}x$threads-$rep.h5" -q >/dev/null
+    done
   done
-done
-$py - "$work" <<'PY'
+  $py - "$work" "$name" "$a" "$b" "$repeats" <<'PY'
 import h5py, sys, statistics
-w = sys.argv[1]
-t = {np: [h5py.File(f"{w}/np{np}-{r}.h5")["provenance"].attrs["seconds"] for r in (1, 2)] for np in (1, 2)}
-print(f"1 rank: {min(t[1]):.2f} s (best of 2), 2 ranks: {min(t[2]):.2f} s; speed-up {min(t[1]) / min(t[2]):.2f}x")
-f = h5py.File(f"{w}/np2-1.h5")
-p = f["provenance"].attrs
-epochs = len(f["history/photons"])
-ex = p["reduce_seconds"] + p["decide_seconds"] + p["broadcast_seconds"]
-print(f"exchange on 2 ranks: reduce {p['reduce_seconds']:.3f} s (includes waiting for the slower rank), "
-      f"decide {p['decide_seconds']:.3f} s, broadcast+apply {p['broadcast_seconds']:.3f} s = "
-      f"{ex:.3f} s, {100 * ex / p['seconds']:.1f}% of {p['seconds']:.2f} s wall")
-nodes = f["history/nodes"][:]
-print(f"{epochs} epochs; bytes reduced per epoch: mean {p['bytes_reduced'] / epochs / 1e6:.2f} MB, "
-      f"last {nodes[-2] * 56 / 1e6:.2f} MB ({nodes[-2]} nodes x 7 x 8 B); "
-      f"broadcast per epoch: mean {p['bytes_broadcast'] / epochs:.0f} B")
+w, name, a, b, reps = sys.argv[1], sys.argv[2], sys.argv[3].split(), sys.argv[4].split(), int(sys.argv[5])
+def files(l): return [h5py.File(f"{w}/{name}-{l[0]}x{l[1]}-{r}.h5") for r in range(1, reps + 1)]
+def wall(f): return f["provenance"].attrs["seconds"]
+fa, fb = files(a), files(b)
+ta, tb = statistics.median(map(wall, fa)), statistics.median(map(wall, fb))
+print(f"{a[0]} rank(s) x {a[1]} thread(s): median {ta:.2f} s; {b[0]} x {b[1]}: median {tb:.2f} s; "
+      f"speed-up {ta / tb:.2f}x (pairs: {', '.join(f'{wall(x) / wall(y):.2f}' for x, y in zip(fa, fb))})")
+for label, fs in ((f"{b[0]}x{b[1]}", fb),):
+    shares = []
+    for f in fs:
+        p = f["provenance"].attrs
+        ex = p["reduce_seconds"] + p["decide_seconds"] + p["broadcast_seconds"]
+        shares.append((ex / p["seconds"], p["reduce_seconds"], p["decide_seconds"], p["broadcast_seconds"], p["seconds"]))
+    s = sorted(shares)[len(shares) // 2]
+    f = fs[0]
+    epochs = len(f["history/photons"])
+    print(f"exchange on {label} (median run): reduce {s[1]:.3f} s (includes waiting for the slowest rank), "
+          f"decide {s[2]:.3f} s, broadcast+apply {s[3]:.3f} s: {100 * s[0]:.1f}% of {s[4]:.2f} s wall; "
+          f"{epochs} epochs, {f['provenance'].attrs['bytes_reduced'] / epochs / 1e6:.2f} MB in per epoch, "
+          f"{f['history/nodes'][-1]} nodes at the end")
 PY
+}
 
-echo "== epoch size against error: scene1, 10^6 photons, multichannel+multistage, 3 seeds"
-ref=results/reference/scene1-d6-n20000000.h5
-[[ -f $ref ]] || mpirun -np 2 $bin reference config/scene1.toml --depth 6 --photons 20000000 -q >/dev/null
-for e in 0 10000 100000 1000000; do
-  for seed in 1 2 3; do
-    $bin run config/scene1.toml --photons 1000000 --seed $seed --epoch-photons $e --out "$work/e$e-$seed.h5" -q >/dev/null &
-    [[ $seed == 2 ]] && wait
-  done
-  wait
-  for seed in 1 2 3; do $bin error "$work/e$e-$seed.h5" --reference $ref --csv | awk -F, -v e=$e '/interpolated/ {print e, $5}'; done
-done | awk '{s[$1] += $2; n[$1]++} END {for (e in s) printf "epoch_photons %8s (0 = growing): mean interpolated error %.4f over %d seeds\n", e, s[e] / n[e], n[e]}' | sort -k2 -n
+pair scene1 config/scene1.toml "$photons" "1 1" "2 1"
+pair scene1-threads config/scene1.toml "$photons" "1 1" "1 2"
+$py scripts/make-boxes-scene.py "$work/boxes.toml"
+pair boxes "$work/boxes.toml" "$box_photons" "1 1" "2 1"
+if [[ -x scripts/make-office-scene.py ]]; then
+  $py scripts/make-office-scene.py "$work/office.toml"
+  pair office "$work/office.toml" "$box_photons" "1 1" "2 1"
+else
+  echo "== office: no scripts/make-office-scene.py in this tree; skipped"
+fi
+
+echo "== start-up: hmcrad run config/open-floor.toml --photons 1, outside mpirun, 11 runs $(load)"
+for k in $(seq 11); do
+  /usr/bin/time -f "%e" $bin run config/open-floor.toml --photons 1 --out "$work/one.h5" --force -q 2>&1 >/dev/null
+done | sort -n | awk '{t[NR] = $1} END {printf "median %.3f s, best %.3f s wall\n", t[int((NR + 1) / 2)], t[1]}'
+
+echo "== raw exchange cost (bench_reduce, 2 ranks) $(load)"
+mpirun -np 2 build/release/bench_reduce
+echo "== tracer against bare Embree (bench_throughput 1e6, scene1) $(load)"
+build/release/bench_throughput 1000000 --repeats "$repeats" | grep -E "rays/s|/ (sphere|rtcIntersect)" || true
+
+# The epoch size against error at equal photons (needs a 2 x 10^7-photon reference; set HMCRAD_BENCH_EPOCHS=1).
+if [[ ${HMCRAD_BENCH_EPOCHS:-0} == 1 ]]; then
+  echo "== epoch size against error: scene1, 10^6 photons, multichannel+multistage, 3 seeds"
+  ref=results/reference/scene1-d6-n20000000.h5
+  [[ -f $ref ]] || mpirun -np 2 $bin reference config/scene1.toml --depth 6 --photons 20000000 -q >/dev/null
+  for e in 0 10000 100000 1000000; do
+    for seed in 1 2 3; do
+      $bin run config/scene1.toml --photons 1000000 --seed $seed --epoch-photons $e --out "$work/e$e-$seed.h5" -q >/dev/null &
+      [[ $seed == 2 ]] && wait
+    done
+    wait
+    for seed in 1 2 3; do $bin error "$work/e$e-$seed.h5" --reference $ref --csv | awk -F, -v e=$e '/interpolated/ {print e, $5}'; done
+  done | awk '{s[$1] += $2; n[$1]++} END {for (e in s) printf "epoch_photons %8s (0 = growing): mean interpolated error %.4f over %d seeds\n", e, s[e] / n[e], n[e]}' | sort -k2 -n
+fi

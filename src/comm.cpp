@@ -23,6 +23,8 @@ struct Comm::Window {
   std::uint64_t* counter = nullptr;  // on the root
 };
 
+Comm::Comm() = default;
+
 Comm::Comm(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);

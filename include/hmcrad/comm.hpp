@@ -17,7 +17,7 @@ class Comm {
   // singleton start-up of MPI (most of a short run's time, docs/performance.md).
   Comm(int* argc, char*** argv);
   // One rank, no MPI (benchmarks, tests).
-  Comm() = default;
+  Comm();
   ~Comm();
   Comm(const Comm&) = delete;
   Comm& operator=(const Comm&) = delete;
