@@ -1,7 +1,6 @@
 #pragma once
 // Routes each hit to the deepest node of the forest containing it (the node Forest::locate finds) and
 // counts it in an epoch tally. The tracer is templated on its sink, so record() is inlined into it.
-#include <algorithm>
 #include <cstdint>
 
 #include "hmcrad/hit.hpp"
@@ -25,21 +24,16 @@ class TallySink : public HitSink {
   }
   void commit(NodeId id, const Hit& hit) { tally_.record(id, hit); }
 
-  // Forest::locate(patch, s, t), by the same bits (see src/quadtree.cpp).
+  // Forest::locate(patch, s, t), by the same descent (see descend() in quadtree.hpp).
   NodeId locate(int patch, double s, double t) const {
-    constexpr std::uint32_t kTop = (1u << kMaxTreeDepth) - 1;
-    const std::uint32_t S = std::min(static_cast<std::uint32_t>(unit(s) * 0x1p30), kTop);
-    const std::uint32_t T = std::min(static_cast<std::uint32_t>(unit(t) * 0x1p30), kTop);
     const NodeId* first_child = forest_.first_children().data();
-    NodeId id = forest_.roots().at(static_cast<std::size_t>(patch));
-    for (int bit = kMaxTreeDepth - 1; first_child[id] != kNoNode; --bit)
-      id = first_child[id] + static_cast<NodeId>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1));
-    return id;
+    const NodeId root = forest_.roots().at(static_cast<std::size_t>(patch));
+    return descend(
+        root, forest_.cell(root), s, t, [first_child](NodeId id) { return first_child[id] != kNoNode; },
+        [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); });
   }
 
  private:
-  static double unit(double x) { return !(x >= 0.0) ? 0.0 : (x > 1.0 ? 1.0 : x); }  // NaN -> 0
-
   const Forest& forest_;
   EpochTally& tally_;
 };

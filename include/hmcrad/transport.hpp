@@ -62,8 +62,6 @@ class Tracer {
 
 namespace detail {
 
-inline double clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
-
 // Cosine-weighted direction about a frame's normal (Malley's method): a uniform point (x, y) on the unit disc,
 // lifted to the hemisphere as (x, y, sqrt(1 - x^2 - y^2)). The disc point comes from rejection on the
 // square (on average 4/pi pairs of numbers) rather than from sqrt(u1) and (cos, sin)(2 pi u2): the
@@ -166,7 +164,10 @@ void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
   const std::size_t light = std::min<std::size_t>(
       std::upper_bound(light_cdf_.begin(), light_cdf_.end(), u_light) - light_cdf_.begin(), light_cdf_.size() - 1);
   const Parallelogram& emitter = scene_.lights[light].shape;
-  const double s0 = rng.uniform(), t0 = rng.uniform();
+  double s0 = rng.uniform(), t0 = rng.uniform();
+  // A triangle light: the square's upper-right half folded onto the lower-left one (s + t > 1 ->
+  // (1 - s, 1 - t)) is uniform over the triangle, from the same two numbers.
+  if (emitter.is_triangle() && s0 + t0 > 1.0) s0 = 1.0 - s0, t0 = 1.0 - t0;
   const Vec3 n_light = light_frame_[light].n;
   Vec3 dir = detail::sample_cosine(light_frame_[light], rng);
   Vec3 origin = emitter.point(s0, t0) + n_light * offset;
@@ -186,9 +187,10 @@ void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
         stats.absorbed_surfaces += w;
         break;
       }
-      // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
-      // whatever the float error of Embree's distance.
-      const double s = detail::clamp01(hit.s), t = detail::clamp01(hit.t);
+      // (s, t) were recomputed in double from the ray and the patch's plane (Geometry::nearest), and the
+      // point comes from them, so it lies on the patch exactly (clamped into it).
+      double s = hit.s, t = hit.t;
+      patch.shape.clamp(s, t);
       hits.add(Hit{hit.index, s, t, w});
       ++stats.diffuse_hits;
       if (settings.absorption == Absorption::pattanaik) {
