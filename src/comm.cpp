@@ -77,6 +77,32 @@ void Comm::reset_counter() const {
   MPI_Win_flush(0, window_->win);
 }
 
+std::uint64_t Comm::sum(std::uint64_t value) const {
+  std::uint64_t total = value;
+  if (size_ > 1) MPI_Allreduce(&value, &total, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
+  return total;
+}
+
+std::vector<std::uint64_t> Comm::gather_all(const std::vector<std::uint64_t>& mine) const {
+  if (size_ == 1) return mine;
+  const int n = static_cast<int>(mine.size());
+  std::vector<int> counts(is_root() ? std::size_t(size_) : 0), offsets;
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::vector<std::uint64_t> out;
+  if (is_root()) {
+    offsets.resize(counts.size());
+    std::size_t total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = static_cast<int>(total);
+      total += std::size_t(counts[r]);
+    }
+    out.resize(total);
+  }
+  MPI_Gatherv(mine.data(), n, MPI_UINT64_T, out.data(), counts.data(), offsets.data(), MPI_UINT64_T, 0,
+              MPI_COMM_WORLD);
+  return out;
+}
+
 std::vector<std::uint64_t> Comm::gather(std::uint64_t value) const {
   std::vector<std::uint64_t> out(is_root() ? std::size_t(size_) : 0);
   if (size_ == 1) {

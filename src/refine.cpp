@@ -205,13 +205,35 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
   return false;
 }
 
+std::vector<NodeId> touched_current(const Forest& forest, const std::vector<NodeId>& touched) {
+  std::vector<NodeId> out;
+  out.reserve(touched.size());
+  for (NodeId id : touched) {
+    if (forest.role(id) == Role::current) {
+      out.push_back(id);
+    } else if (const NodeId p = forest.parent(id); p != kNoNode && forest.role(p) == Role::current) {
+      out.push_back(p);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
                                   std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report) {
+  std::vector<NodeId> all(forest.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<NodeId>(i);
+  return decide_splits(forest, statistics, criterion, photon_now, max_nodes, report, all);
+}
+
+std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
+                                  std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report,
+                                  const std::vector<NodeId>& candidates) {
   std::vector<NodeId> out;
   if (criterion.stages.empty()) return out;
   std::uint64_t pending = 0;  // nodes the splits chosen so far will create
-  const auto count = static_cast<NodeId>(forest.size());
-  for (NodeId id = 0; id < count; ++id) {
+  for (NodeId id : candidates) {
     if (forest.role(id) != Role::current) continue;
     const Due due = due_stage(statistics, id, criterion.stages, criterion.retest);
     if (due.stage < 0) continue;

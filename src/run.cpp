@@ -312,21 +312,52 @@ std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& 
   return total;
 }
 
+namespace {
+
+// The exchange carries the rows an epoch touched as (id, fields) records gathered on the root when
+// that is less than the dense tally MPI_Reduce would carry: records of 8 x (1 + kFields) bytes for the
+// rows each rank touched, summed over ranks, against 8 x kFields bytes for every node. Small epochs
+// on large forests (early epochs; many patches) touch a fraction of the rows; late epochs of a
+// converged forest touch most of them and take the dense reduce (docs/performance.md).
+bool sparse_pays(std::uint64_t touched_over_ranks, std::size_t nodes) {
+  const std::uint64_t sparse = touched_over_ranks * (EpochTally::kFields + 1);
+  return sparse < std::uint64_t(nodes) * EpochTally::kFields && sparse < std::uint64_t(1) << 30;
+}
+
+}  // namespace
+
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now) {
   const auto t0 = Clock::now();
-  std::vector<std::uint64_t>& buffer = tally.data();
-  const std::size_t tally_size = buffer.size();
-  buffer.insert(buffer.end(), stats.data.begin(), stats.data.end());
-  comm.reduce_sum_to_root(buffer);
+  std::vector<NodeId> touched = tally.touched();
+  std::vector<std::uint64_t> energy = stats.data;
+  comm.reduce_sum_to_root(energy);
+  const std::uint64_t touched_over_ranks = comm.sum(touched.size());
+  std::uint64_t bytes_in = energy.size() * sizeof(std::uint64_t);
+  if (comm.size() > 1 && sparse_pays(touched_over_ranks, tally.node_count())) {
+    const std::vector<std::uint64_t> records = comm.gather_all(tally.pack(touched));
+    if (comm.is_root()) {
+      // The root's own rows are in place; the others' (its own records come first) are added.
+      const std::size_t own = touched.size() * (EpochTally::kFields + 1);
+      tally.add_packed(std::vector<std::uint64_t>(records.begin() + std::ptrdiff_t(own), records.end()), touched);
+      std::sort(touched.begin(), touched.end());
+      touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+    }
+    bytes_in += touched_over_ranks * (EpochTally::kFields + 1) * sizeof(std::uint64_t);
+  } else if (comm.size() > 1) {
+    comm.reduce_sum_to_root(tally.data());
+    if (comm.is_root()) touched = tally.touched();
+    bytes_in += tally.data().size() * sizeof(std::uint64_t);
+  }
   const auto t1 = Clock::now();
   std::string bytes;
   if (comm.is_root()) {
-    for (std::size_t i = 0; i < stats.data.size(); ++i) state.stats.data[i] += buffer[tally_size + i];
-    buffer.resize(tally_size);
-    state.statistics.add(state.forest, tally);
+    for (std::size_t i = 0; i < energy.size(); ++i) state.stats.data[i] += energy[i];
+    state.statistics.add(state.forest, tally, touched);
     std::vector<NodeId> splits;
-    if (criterion) splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine);
+    if (criterion)
+      splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine,
+                             touched_current(state.forest, touched));
     bytes = serialise_splits(splits);
     comm.reset_counter();  // every rank has stopped taking chunks (the reduce is done); none starts before the broadcast
   }
@@ -341,7 +372,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
   state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
   state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
-  state.bytes_reduced += (tally_size + stats.data.size()) * sizeof(std::uint64_t);
+  state.bytes_reduced += bytes_in;
   state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
   return splits.size();
 }

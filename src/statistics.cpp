@@ -11,6 +11,35 @@ void EpochTally::merge(const EpochTally& other) {
   for (std::size_t i = 0; i < data_.size(); ++i) data_[i] += other.data_[i];
 }
 
+std::vector<NodeId> EpochTally::touched() const {
+  std::vector<NodeId> out;
+  const auto nodes = static_cast<NodeId>(node_count());
+  for (NodeId id = 0; id < nodes; ++id)
+    if (row(id)[TallyFields::kHits] != 0) out.push_back(id);
+  return out;
+}
+
+std::vector<std::uint64_t> EpochTally::pack(const std::vector<NodeId>& ids) const {
+  std::vector<std::uint64_t> out;
+  out.reserve(ids.size() * (kFields + 1));
+  for (NodeId id : ids) {
+    out.push_back(static_cast<std::uint64_t>(id));
+    out.insert(out.end(), row(id), row(id) + kFields);
+  }
+  return out;
+}
+
+void EpochTally::add_packed(const std::vector<std::uint64_t>& records, std::vector<NodeId>& ids) {
+  if (records.size() % (kFields + 1) != 0) throw std::logic_error("EpochTally::add_packed: partial record");
+  for (std::size_t at = 0; at < records.size(); at += kFields + 1) {
+    const std::uint64_t id = records[at];
+    if (id >= node_count()) throw std::logic_error("EpochTally::add_packed: node " + std::to_string(id) + " out of range");
+    std::uint64_t* r = row(static_cast<NodeId>(id));
+    for (int f = 0; f < kFields; ++f) r[f] += records[at + 1 + std::size_t(f)];
+    ids.push_back(static_cast<NodeId>(id));
+  }
+}
+
 void NodeStatistics::resize(std::size_t nodes) {
   hits.resize(nodes, 0);
   weight.resize(nodes);
@@ -27,9 +56,10 @@ void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const
   }
 }
 
-void NodeStatistics::add(const Forest& forest, const EpochTally& tally) {
-  const auto nodes = static_cast<NodeId>(tally.node_count());
-  for (NodeId id = 0; id < nodes; ++id) {
+void NodeStatistics::add(const Forest& forest, const EpochTally& tally) { add(forest, tally, tally.touched()); }
+
+void NodeStatistics::add(const Forest& forest, const EpochTally& tally, const std::vector<NodeId>& touched) {
+  for (NodeId id : touched) {
     const std::uint64_t* f = tally.row(id);
     if (f[TallyFields::kHits] == 0) continue;
     Rgb w, w2;

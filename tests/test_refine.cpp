@@ -470,3 +470,65 @@ TEST(ParseCriterion, RejectsOtherNamesListingTheAccepted) {
 
 }  // namespace
 }  // namespace hmcrad
+
+namespace hmcrad {
+namespace {
+
+// Visiting only the current nodes an epoch's hits reached decides exactly what visiting every node
+// does: two copies grown side by side, one decided each way, stay identical (splits, stage
+// bookkeeping, report), through epochs that reach the depth limit and the node limit.
+TEST(Due, VisitingOnlyTouchedNodesDecidesTheSame) {
+  for (const Measure measure : {Measure::count, Measure::multichannel, Measure::variance}) {
+    const Criterion criterion = make_criterion(measure, paper_stages());
+    Tree all = adaptive(4, 4), some = adaptive(4, 4);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    RefineReport report_all, report_some;
+    std::uint64_t photon = 0;
+    for (int epoch = 0; epoch < 60; ++epoch) {
+      EpochTally tally;
+      tally.reset(all.f.size());
+      const int hits = 200 + int(rng() % 2000);
+      for (int k = 0; k < hits; ++k, ++photon) {
+        const int p = int(rng() % 3);  // patch 3 is never hit
+        const double s = u(rng) < 0.7 ? 0.3 * u(rng) : u(rng);
+        tally.record(all.f.locate(p, s, u(rng)), Hit{p, 0, 0, Rgb(u(rng), 0.5, 1)});
+      }
+      all.st.add(all.f, tally);
+      const std::vector<NodeId> touched = tally.touched();
+      some.st.add(some.f, tally, touched);
+      const std::uint64_t limit = 1500;
+      const auto a = decide_splits(all.f, all.st, criterion, photon, limit, report_all);
+      const auto b = decide_splits(some.f, some.st, criterion, photon, limit, report_some,
+                                   touched_current(some.f, touched));
+      ASSERT_EQ(a, b) << "epoch " << epoch;
+      for (NodeId id : a) all.split(id, photon);
+      for (NodeId id : b) some.split(id, photon);
+    }
+    EXPECT_EQ(all.st.next_stage, some.st.next_stage);
+    EXPECT_EQ(all.st.hits, some.st.hits);
+    EXPECT_EQ(report_all.tests, report_some.tests);
+    EXPECT_EQ(report_all.refused_depth, report_some.refused_depth);
+    EXPECT_EQ(report_all.refused_nodes, report_some.refused_nodes);
+    EXPECT_GT(report_all.splits, 5u);
+    EXPECT_GT(report_all.refused_nodes + report_all.refused_depth, 0u) << "the limits were exercised";
+  }
+}
+
+// The packed records of a tally's touched rows, added to an empty tally, give the tally back.
+TEST(EpochTallyPack, RoundTripsTheTouchedRows) {
+  EpochTally a, b;
+  a.reset(50);
+  b.reset(50);
+  for (NodeId id : {3, 17, 17, 49}) a.record(id, Hit{0, 0, 0, Rgb(0.25, 0.5, 1)});
+  const std::vector<NodeId> touched = a.touched();
+  EXPECT_EQ(touched, (std::vector<NodeId>{3, 17, 49}));
+  std::vector<NodeId> ids;
+  b.add_packed(a.pack(touched), ids);
+  EXPECT_EQ(b.data(), a.data());
+  EXPECT_EQ(ids, touched);
+  EXPECT_THROW(b.add_packed({999, 1, 2, 3, 4, 5, 6, 7}, ids), std::logic_error);
+}
+
+}  // namespace
+}  // namespace hmcrad

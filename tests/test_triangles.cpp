@@ -68,8 +68,8 @@ TEST(TriangleGeometry, HitGivesTheTrianglesOwnParameters) {
     EXPECT_NEAR(h.t, t, 1e-6);
     const NearestHit n = geometry.nearest(target + Vec3(0, 1, 0), {0, -1, 0});
     EXPECT_EQ(n.kind, SurfaceKind::patch);
-    EXPECT_NEAR(n.u, s, 1e-6);
-    EXPECT_NEAR(n.v, t, 1e-6);
+    EXPECT_NEAR(n.s, s, 1e-6);
+    EXPECT_NEAR(n.t, t, 1e-6);
   }
   // Beyond the hypotenuse (s + t > 1) is off the triangle, though inside its parallelogram.
   EXPECT_EQ(geometry.intersect(tri.point(0.7, 0.6) + Vec3(0, 1, 0), {0, -1, 0}).kind, SurfaceKind::none);

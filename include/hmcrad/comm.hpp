@@ -39,6 +39,11 @@ class Comm {
   void reset_counter() const;
   // Every rank's value, in rank order, on the root (empty elsewhere).
   std::vector<std::uint64_t> gather(std::uint64_t value) const;
+  // Every rank's vector, concatenated in rank order, on the root (empty elsewhere). The total must
+  // fit MPI's int counts (the caller checks with sum).
+  std::vector<std::uint64_t> gather_all(const std::vector<std::uint64_t>& mine) const;
+  // The sum over ranks, on every rank.
+  std::uint64_t sum(std::uint64_t value) const;
 
   // Element-wise exact integer sum onto the root; other ranks' buffers are left unspecified.
   void reduce_sum_to_root(std::vector<std::uint64_t>& data) const;

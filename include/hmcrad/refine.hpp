@@ -61,5 +61,14 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
 // Forest::split, and on the root NodeStatistics::after_split.
 std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
                                   std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report);
+// The same, visiting only `candidates` (ascending ids): a node whose hits did not change since it was
+// last looked at is not due, so the current nodes an epoch's hits reached (touched_current) are
+// the only ones worth visiting, and the result is the same as visiting every node.
+std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statistics, const Criterion& criterion,
+                                  std::uint64_t photon_now, std::uint64_t max_nodes, RefineReport& report,
+                                  const std::vector<NodeId>& candidates);
+// The current nodes whose hits the tallied nodes `touched` (deepest nodes: previews, or current
+// leaves at the depth limit) changed: each one itself if current, else its parent if current. Ascending.
+std::vector<NodeId> touched_current(const Forest& forest, const std::vector<NodeId>& touched);
 
 }  // namespace hmcrad

@@ -50,6 +50,12 @@ class EpochTally {
   const std::uint64_t* row(NodeId id) const { return &data_[static_cast<std::size_t>(id) * kFields]; }
   // Adds another tally of the same structure, exactly (a thread's, a rank's).
   void merge(const EpochTally& other);
+  // The nodes that received hits, in id order (the rows an exchange must carry).
+  std::vector<NodeId> touched() const;
+  // Those rows as (id, fields...) records, and adding such records back (exactly).
+  std::vector<std::uint64_t> pack(const std::vector<NodeId>& ids) const;
+  // Adds packed records to this tally; appends the ids it added to `ids` (unsorted, may repeat).
+  void add_packed(const std::vector<std::uint64_t>& records, std::vector<NodeId>& ids);
 
   std::vector<std::uint64_t>& data() { return data_; }
   const std::vector<std::uint64_t>& data() const { return data_; }
@@ -74,8 +80,10 @@ struct NodeStatistics {
 
   // Adds a hit total at node `id` (a deepest node) to it and to all of its ancestors.
   void add(const Forest& forest, NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq);
-  // Adds an epoch's (reduced) tally to its nodes and their ancestors, in id order.
+  // Adds an epoch's (reduced) tally to its nodes and their ancestors, in id order: every row, or only
+  // the rows `touched` lists (ascending; the others are empty), which gives the same sums.
   void add(const Forest& forest, const EpochTally& tally);
+  void add(const Forest& forest, const EpochTally& tally, const std::vector<NodeId>& touched);
   // After forest.split(id): the previews that became current keep what they collected (already a
   // valid estimate of their own radiosity) and start their stage table again; new nodes start empty.
   void after_split(const Forest& forest, NodeId id);
