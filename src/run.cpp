@@ -36,10 +36,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_requested = 0;
 extern "C" void on_stop_signal(int) { g_stop_requested = 1; }
 
-void install_stop_handlers() {
-  std::signal(SIGTERM, on_stop_signal);
-  std::signal(SIGUSR1, on_stop_signal);
-}
 
 using Clock = std::chrono::steady_clock;
 
@@ -378,6 +374,11 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
 }
 
 void request_stop() { g_stop_requested = 1; }
+
+void install_stop_handlers() {
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGUSR1, on_stop_signal);
+}
 
 std::string default_checkpoint_path(const std::string& out) {
   std::filesystem::path p(out);

@@ -68,5 +68,8 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm);
 
 // Ask the running loop to checkpoint and stop at the next epoch boundary (what SIGTERM/SIGUSR1 do).
 void request_stop();
+// SIGTERM and SIGUSR1 request that stop. `hmcrad run` installs them first thing, before MPI and the
+// scene are loaded, so a signal that comes while the process starts is not lost (run() does it too).
+void install_stop_handlers();
 
 }  // namespace hmcrad

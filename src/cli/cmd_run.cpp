@@ -65,6 +65,7 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
               "Run on several ranks with: mpirun -np P hmcrad run SCENE.toml");
   cmd->callback([&action, args, argc, argv] {
     action = [args, argc, argv]() -> int {
+      install_stop_handlers();  // before MPI's start-up and the scene: a stop request then is kept
       Scene scene = load_scene(args->scene);
       apply_overrides(*args, scene.settings);
       Comm comm(argc, argv);
