@@ -413,13 +413,6 @@ class Reader {
     for (const MeshTriangle& tri : data.triangles) total_area += 0.5 * length(cross(tri.b - tri.a, tri.c - tri.a));
 
     const std::vector<Chart> charts = build_charts(data.triangles);
-    std::size_t triangles_left = 0;
-    for (const Chart& c : charts) triangles_left += c.shape.is_triangle() && c.faces == 1;
-    if (triangles_left)
-      fail(file_node.source(), "file in " + section + ": " + path + ": " + std::to_string(triangles_left) + " of " +
-                                   std::to_string(data.triangles.size()) +
-                                   " triangles do not merge into parallelograms, and triangle elements are not "
-                                   "supported yet; only meshes of flat parallelogram pieces run");
     for (std::size_t i = 0; i < charts.size(); ++i) {
       const Chart& c = charts[i];
       const MeshMaterial& m = data.materials[c.material];
@@ -473,10 +466,11 @@ class Reader {
       for (const MeshMaterial& m : data.materials) names.push_back(m.name);
       const std::vector<std::string_view> valid(names.begin(), names.end());
       for (auto&& [key, value] : *table) {
-        const auto it = std::find(names.begin(), names.end(), key.str());
-        if (it == names.end())
+        if (std::find(names.begin(), names.end(), key.str()) == names.end())
           fail(key.source(), "materials in " + section + ": the mesh file has no material '" + std::string(key.str()) + "'" + suggestion(key.str(), valid));
-        rho[it - names.begin()] = reflectance(value, "materials." + std::string(key.str()) + " in " + section);
+        const Rgb r = reflectance(value, "materials." + std::string(key.str()) + " in " + section);
+        for (std::size_t m = 0; m < names.size(); ++m)  // a name may be given to several materials (glTF)
+          if (names[m] == key.str()) rho[m] = r;
       }
     }
     std::vector<bool> used(data.materials.size(), false);
