@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -193,7 +194,12 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
     : source_(scene), sphere_mode_(sphere_mode), lookup_(std::make_unique<Lookup>()) {
   // One rank is one process with one tracing thread: no Embree worker threads, no pinning (pinning put
   // two ranks on one core, see MEASURED.md).
-  device_ = rtcNewDevice("threads=1,set_affinity=0");
+  // HMCRAD_EMBREE_CONFIG is appended to Embree's device configuration, e.g. "isa=avx2" or
+  // "isa=sse4.2" to use the kernels of another CPU type: results do not depend on them
+  // (tests/e2e/rank_identity.sh checks), only speed does. Threads are the run's, not Embree's.
+  std::string config = "threads=1,set_affinity=0";
+  if (const char* extra = std::getenv("HMCRAD_EMBREE_CONFIG"); extra && *extra) config += std::string(",") + extra;
+  device_ = rtcNewDevice(config.c_str());
   if (!device_) throw std::runtime_error("Embree: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(device_, embree_error, nullptr);
   scene_ = rtcNewScene(device_);
@@ -204,6 +210,7 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
   for (const Patch& p : scene.patches) {
     shapes.push_back(p.shape);
     lookup_->patch_normal.push_back(p.shape.normal());
+    patch_plane_.push_back(ShapePlane::of(p.shape));
   }
   add_shapes(shapes, SurfaceKind::patch, ShapeKind::parallelogram);
   add_shapes(shapes, SurfaceKind::patch, ShapeKind::triangle);
@@ -211,6 +218,7 @@ Geometry::Geometry(const Scene& scene, SphereMode sphere_mode)
   for (const Light& l : scene.lights) {
     shapes.push_back(l.shape);
     lookup_->light_normal.push_back(l.shape.normal());
+    light_plane_.push_back(ShapePlane::of(l.shape));
   }
   add_shapes(shapes, SurfaceKind::light, ShapeKind::parallelogram);
   add_shapes(shapes, SurfaceKind::light, ShapeKind::triangle);
@@ -264,10 +272,18 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
   RTCRayHit rh = embree_ray(origin, dir, tmin, tmax);
   rtcIntersect1(scene_, &context, &rh);
 
+  double s = rh.hit.u, t = rh.hit.v;
   if (rh.hit.geomID != kInvalid) {
     result.kind = kind_of_geom_[rh.hit.geomID];
     result.index = scene_index(rh.hit.geomID, rh.hit.primID);
     result.distance = rh.ray.tfar;
+    // As in nearest(): only the shape comes from Embree.
+    if (result.kind == SurfaceKind::patch || result.kind == SurfaceKind::light) {
+      const ShapePlane& plane = result.kind == SurfaceKind::patch ? patch_plane_[std::size_t(result.index)]
+                                                                  : light_plane_[std::size_t(result.index)];
+      double d;
+      if (plane.solve(origin, dir, d, s, t)) result.distance = d;
+    }
   }
   switch (result.kind) {
     case SurfaceKind::patch:
@@ -276,8 +292,8 @@ SurfaceHit Geometry::intersect(const Vec3& origin, const Vec3& dir, double tmin,
       const Parallelogram& q = is_patch ? source_.patches[result.index].shape : source_.lights[result.index].shape;
       // The point comes from (s, t) in double, so it lies on the patch exactly (clamped into it),
       // whatever the float error of Embree's distance.
-      result.s = rh.hit.u;
-      result.t = rh.hit.v;
+      result.s = s;
+      result.t = t;
       q.clamp(result.s, result.t);
       result.point = q.point(result.s, result.t);
       result.normal = is_patch ? lookup_->patch_normal[result.index] : lookup_->light_normal[result.index];
