@@ -61,25 +61,17 @@ def write_tables(cfg, out, charts):
     md.append("Errors are relative RMS radiosity error over all diffuse surfaces, single-rank runs, seconds "
               "exclude error measuring; 'corr.' = noise-corrected sqrt(e^2 - noise^2).\n")
     for scene in st["scenes"]:
-        md.append(f"\n## {scene}: interpolated error (corr.), mean ± std over seeds\n")
         crits = st["criteria"]
-        md.append("| photons | " + " | ".join(crits) + " |")
-        md.append("|---|" + "---|" * len(crits))
-        for ph in budgets:
-            cells = []
-            for c in crits:
-                d = cell(summary, scene, c, ph)
-                cells.append(f"{d['error_interpolated_corrected_mean']:.4f} ± {d['error_interpolated_corrected_std']:.4f}" if d else "")
-            md.append(f"| {ph:.0e} | " + " | ".join(cells) + " |")
-        md.append(f"\n## {scene}: constant error (corr.), mean ± std over seeds\n")
-        md.append("| photons | " + " | ".join(crits) + " |")
-        md.append("|---|" + "---|" * len(crits))
-        for ph in budgets:
-            cells = []
-            for c in crits:
-                d = cell(summary, scene, c, ph)
-                cells.append(f"{d['error_constant_corrected_mean']:.4f} ± {d['error_constant_corrected_std']:.4f}" if d else "")
-            md.append(f"| {ph:.0e} | " + " | ".join(cells) + " |")
+        for label, key in (("interpolated", "error_interpolated_corrected"), ("constant", "error_constant_corrected")):
+            md.append(f"\n## {scene}: {label} error (corr.), mean ± std over seeds\n")
+            md.append("| photons | " + " | ".join(crits) + " |")
+            md.append("|---|" + "---|" * len(crits))
+            for ph in budgets:
+                cells = []
+                for c in crits:
+                    d = cell(summary, scene, c, ph)
+                    cells.append(f"{d[key + '_mean']:.4f} ± {d[key + '_std']:.4f}" if d else "")
+                md.append(f"| {ph:.0e} | " + " | ".join(cells) + " |")
     # Table 2
     if "scene1" in st["scenes"] and "count+multistage" in st["criteria"]:
         md.append("\n## Table 2 measured (scene1, interpolated)\n")
