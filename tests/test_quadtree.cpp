@@ -12,6 +12,7 @@
 
 #include "hmcrad/quadtree.hpp"
 #include "hmcrad/statistics.hpp"
+#include "forest_fixture.hpp"
 
 namespace hmcrad {
 namespace {
@@ -24,14 +25,7 @@ std::uint32_t cell_of(double x, int depth) {
   return i < cells ? i : cells - 1;
 }
 
-// What the root holds: the structure and its statistics, split together.
-struct Tree {
-  Forest f;
-  NodeStatistics st;
-  explicit Tree(Forest forest) : f(std::move(forest)) { st.resize(f.size()); }
-  void add(NodeId id, std::uint64_t hits, const Rgb& w, const Rgb& w2) { st.add(f, id, hits, w, w2); }
-  void split(NodeId id, std::uint64_t photon) { hmcrad::split(f, st, id, photon); }
-};
+using fixtures::Tree;
 
 bool holds(const Node& n, int patch, double s, double t) {
   return n.patch == patch && cell_of(s, n.depth) == n.ix && cell_of(t, n.depth) == n.iy;

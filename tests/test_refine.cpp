@@ -16,6 +16,7 @@
 #include "hmcrad/errors.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/statistics.hpp"
+#include "forest_fixture.hpp"
 
 namespace hmcrad {
 namespace {
@@ -32,16 +33,7 @@ Criterion make_criterion(Measure measure, std::vector<Stage> stages, double conf
   return c;
 }
 
-// What the root holds: the structure and its statistics.
-struct Tree {
-  Forest f;
-  NodeStatistics st;
-  explicit Tree(Forest forest) : f(std::move(forest)) { st.resize(f.size()); }
-  void add(NodeId id, std::uint64_t hits, const Rgb& w, const Rgb& w2) { st.add(f, id, hits, w, w2); }
-  void split(NodeId id, std::uint64_t photon) { hmcrad::split(f, st, id, photon); }
-  NodeId root(int p) const { return f.root(p); }
-  NodeId first_child(NodeId id) const { return f.first_child(id); }
-};
+using fixtures::Tree;
 
 Tree adaptive(int patches, int max_depth) { return Tree(Forest::adaptive(patches, max_depth)); }
 
