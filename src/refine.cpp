@@ -52,7 +52,7 @@ namespace {
 
 constexpr const char* kAccepted =
     "count, multichannel, variance, each optionally with +multistage (e.g. multichannel+multistage), "
-    "or multistage alone (= count+multistage)";
+    "or multistage alone (= count+multistage); variance also with +linear (linear elements)";
 
 constexpr std::pair<const char*, Measure> kMeasures[] = {
     {"count", Measure::count}, {"multichannel", Measure::multichannel}, {"variance", Measure::variance}};
@@ -77,6 +77,11 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
       multistage = true;
       continue;
     }
+    if (part == "linear") {
+      if (criterion.linear) bad_method(method, "linear named twice");
+      criterion.linear = true;
+      continue;
+    }
     const auto known = std::find_if(std::begin(kMeasures), std::end(kMeasures),
                                     [&](const auto& entry) { return part == entry.first; });
     if (known == std::end(kMeasures)) bad_method(method, "unknown part '" + part + "'");
@@ -85,6 +90,8 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
     have_measure = true;
   }
 
+  if (criterion.linear && criterion.measure != Measure::variance)
+    bad_method(method, "+linear needs the variance measure (variance+linear, variance+multistage+linear)");
   const std::vector<Stage> table = settings.stages.empty() ? paper_stages() : settings.stages;
   check_setting("stages", table);
   // Without multistage only the table's last (most demanding) stage is used: Tobler et al.'s rule.
@@ -153,6 +160,131 @@ bool variance_differs(const Forest& forest, const NodeStatistics& st, NodeId fir
   return false;
 }
 
+// ---- linear elements --------------------------------------------------------------------------
+//
+// A statistic R = sum_j (a_j W_j + sum_l b_jl m_jl) of the four previews' weights W_j and moments m_jl
+// (each in the preview's own basis) is a sum over hits of w g(x), g = a_j + sum_l b_jl phi_l on preview j.
+// Treating hits as independent and spread evenly over each preview (as variance_differs does),
+// Var R ~ sum_j V_j <g^2>_j, and by the basis' orthogonality <g^2>_j = a_j^2 + sum_l b_jl^2 <phi_l^2>.
+struct PreviewStatistic {
+  double a[4] = {};
+  double b[4][kBasis] = {};
+  double value(const double* w, const double (*m)[kBasis]) const {
+    double r = 0;
+    for (int j = 0; j < 4; ++j) r += a[j] * w[j] + b[j][0] * m[j][0] + b[j][1] * m[j][1];
+    return r;
+  }
+  double variance(const double* v, const BasisValues& norm) const {
+    double r = 0;
+    for (int j = 0; j < 4; ++j) r += v[j] * (a[j] * a[j] + b[j][0] * b[j][0] * norm[0] + b[j][1] * b[j][1] * norm[1]);
+    return r;
+  }
+};
+
+// The residuals of the previews from the node's linear fit, the fit made from the previews' own sums
+// (M_k = sum_j offset_jk W_j + scale_jkl m_jl, child_basis_map): each preview's weight (4 statistics,
+// which catch a twist or a kink) and each preview's two moments (8, which catch curvature: a quadratic
+// leaves the quarters' weights on the fit's line but tilts the quarters' own slopes against it).
+// Under the fit, preview i receives W/4 + (1/4) sum_k M_k o_ik / <phi_k^2> (o_ik = phi_k at its centroid)
+// and moment m_il = (1/4) sum_k M_k scale_ikl <phi_l^2> / <phi_k^2>.
+std::vector<PreviewStatistic> linear_residuals(Cell cell) {
+  const bool triangle = cell != Cell::square;
+  const BasisValues norm = basis_norm(triangle);
+  ChildBasisMap map[4];
+  for (int j = 0; j < 4; ++j) map[j] = child_basis_map(cell, j);
+  // M_k as a statistic.
+  PreviewStatistic moment[kBasis];
+  for (int k = 0; k < kBasis; ++k)
+    for (int j = 0; j < 4; ++j) {
+      moment[k].a[j] = map[j].offset[k];
+      for (int l = 0; l < kBasis; ++l) moment[k].b[j][l] = map[j].scale[k][l];
+    }
+  const auto add = [](PreviewStatistic& r, const PreviewStatistic& x, double k) {
+    for (int j = 0; j < 4; ++j) {
+      r.a[j] += k * x.a[j];
+      for (int l = 0; l < kBasis; ++l) r.b[j][l] += k * x.b[j][l];
+    }
+  };
+  std::vector<PreviewStatistic> out;
+  for (int i = 0; i < 4; ++i) {
+    PreviewStatistic r;
+    for (int j = 0; j < 4; ++j) r.a[j] = (i == j ? 1.0 : 0.0) - 0.25;
+    for (int k = 0; k < kBasis; ++k) add(r, moment[k], -0.25 * map[i].offset[k] / norm[k]);
+    out.push_back(r);
+    for (int l = 0; l < kBasis; ++l) {
+      PreviewStatistic q;
+      q.b[i][l] = 1;
+      for (int k = 0; k < kBasis; ++k) add(q, moment[k], -0.25 * map[i].scale[k][l] * norm[l] / norm[k]);
+      out.push_back(q);
+    }
+  }
+  return out;
+}
+
+const std::vector<PreviewStatistic>& residuals_of(Cell cell) {
+  static const std::vector<PreviewStatistic> table[3] = {linear_residuals(Cell::square), linear_residuals(Cell::triangle),
+                                                         linear_residuals(Cell::triangle_flipped)};
+  return table[int(cell)];
+}
+
+// Split when the predicted gain exceeds the noise it costs (the rule raise_order uses, one level up).
+// D = the previews' own linear fits minus the node's; integral D^2 = (4 K^2 / A) sum_i (R_i^2 + sum_l
+// r_il^2 / <phi_l^2>) over the 12 residuals, whose noise is E_noise = the same sum of their variances:
+// the noise the previews' 12 coefficients add over the node's 3. Unbiased, integral D^2 - E_noise
+// estimates the squared error the node's fit leaves (the bias a split removes), so splitting pays when
+// integral D^2 - E_noise > E_noise. Summed over channels; `k` is not used.
+bool linear_differs(const Forest& forest, const NodeStatistics& st, NodeId id, NodeId first,
+                    std::uint64_t photon_now) {
+  const std::uint64_t start = forest.start_photon(first);
+  if (photon_now <= start) return false;
+  const double photons = double(photon_now - start);
+  const BasisValues norm = basis_norm(forest.cell(id) != Cell::square);
+  const std::vector<PreviewStatistic>& residuals = residuals_of(forest.cell(id));
+  double energy = 0, noise = 0;
+  for (int ch = 0; ch < kChannels; ++ch) {
+    double w[4], v[4], m[4][kBasis];
+    for (int c = 0; c < 4; ++c) {
+      w[c] = st.weight[first + c][ch];
+      v[c] = std::max(0.0, st.weight_sq[first + c][ch] - w[c] * w[c] / photons);
+      m[c][0] = st.moment1[first + c][ch];
+      m[c][1] = st.moment2[first + c][ch];
+    }
+    // residuals_of lists, per preview, its weight residual then its two moment residuals.
+    for (std::size_t r = 0; r < residuals.size(); ++r) {
+      const double scale = r % 3 == 0 ? 1.0 : 1.0 / norm[r % 3 - 1];
+      const double x = residuals[r].value(w, m);
+      energy += scale * x * x;
+      noise += scale * residuals[r].variance(v, norm);
+    }
+  }
+  return energy > 2 * noise && energy > 0;
+}
+
+}  // namespace
+
+bool has_linear_elements(const std::string& method) {
+  std::stringstream parts(method);
+  std::string part;
+  while (std::getline(parts, part, '+'))
+    if (part == "linear") return true;
+  return false;
+}
+
+bool raise_order(const Forest& forest, const NodeStatistics& st, NodeId id, double photons) {
+  if (!(photons > 0)) return false;
+  const BasisValues norm = basis_norm(forest.cell(id) != Cell::square);
+  double gain = 0;
+  for (int ch = 0; ch < kChannels; ++ch) {
+    const double w = st.weight[id][ch];
+    const double v = std::max(0.0, st.weight_sq[id][ch] - w * w / photons);
+    const double m[kBasis] = {st.moment1[id][ch], st.moment2[id][ch]};
+    for (int k = 0; k < kBasis; ++k) gain += m[k] * m[k] / norm[k] - 2 * v;
+  }
+  return gain > 0;
+}
+
+namespace {
+
 // Which stage (if any) a node is due at. Returns the stage index to test, or -1, and the value of
 // next_stage to store after the test. Within the table the highest stage reached is tested, so an
 // epoch that crosses several stages makes one test. Beyond the table next_stage = size + m - 1 records
@@ -198,7 +330,8 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
     case Measure::multichannel:
       return multichannel_differs(statistics, first, stage.threshold);
     case Measure::variance:
-      return variance_differs(forest, statistics, first, criterion.k, photon_now);
+      return criterion.linear ? linear_differs(forest, statistics, id, first, photon_now)
+                              : variance_differs(forest, statistics, first, criterion.k, photon_now);
   }
   return false;
 }

@@ -44,15 +44,27 @@ void NodeStatistics::resize(std::size_t nodes) {
   hits.resize(nodes, 0);
   weight.resize(nodes);
   weight_sq.resize(nodes);
+  moment1.resize(nodes);
+  moment2.resize(nodes);
   preview_base.resize(nodes, 0);
   next_stage.resize(nodes, 0);
 }
 
-void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const Rgb& w, const Rgb& w2) {
-  for (; id != kNoNode; id = forest.parent(id)) {
+void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const Rgb& w, const Rgb& w2,
+                         const Rgb& m1, const Rgb& m2) {
+  Rgb m[kBasis] = {m1, m2};
+  for (;;) {
     hits[id] += h;
     weight[id] += w;
     weight_sq[id] += w2;
+    moment1[id] += m[0];
+    moment2[id] += m[1];
+    const NodeId parent = forest.parent(id);
+    if (parent == kNoNode) return;
+    const ChildBasisMap map = child_basis_map(forest.cell(parent), int(id - forest.first_child(parent)));
+    const Rgb child[kBasis] = {m[0], m[1]};
+    for (int k = 0; k < kBasis; ++k) m[k] = w * map.offset[k] + child[0] * map.scale[k][0] + child[1] * map.scale[k][1];
+    id = parent;
   }
 }
 
@@ -62,12 +74,14 @@ void NodeStatistics::add(const Forest& forest, const EpochTally& tally, const st
   for (NodeId id : touched) {
     const std::uint64_t* f = tally.row(id);
     if (f[TallyFields::kHits] == 0) continue;
-    Rgb w, w2;
+    Rgb w, w2, m1, m2;
     for (int c = 0; c < kChannels; ++c) {
       w[c] = from_fixed(f[TallyFields::kWeight + c]);
       w2[c] = from_fixed(f[TallyFields::kWeightSq + c]);
+      m1[c] = from_fixed_signed(f[TallyFields::kMoment1 + c]);
+      m2[c] = from_fixed_signed(f[TallyFields::kMoment2 + c]);
     }
-    add(forest, id, f[TallyFields::kHits], w, w2);
+    add(forest, id, f[TallyFields::kHits], w, w2, m1, m2);
   }
 }
 
@@ -88,8 +102,8 @@ namespace {
 
 void NodeStatistics::check(const Forest& forest) const {
   const std::size_t n = forest.size();
-  if (hits.size() != n || weight.size() != n || weight_sq.size() != n || preview_base.size() != n ||
-      next_stage.size() != n)
+  if (hits.size() != n || weight.size() != n || weight_sq.size() != n || moment1.size() != n ||
+      moment2.size() != n || preview_base.size() != n || next_stage.size() != n)
     throw std::runtime_error("corrupt statistics: " + std::to_string(hits.size()) + " entries for " +
                              std::to_string(n) + " nodes");
   for (NodeId id = 0; id < static_cast<NodeId>(n); ++id) {
@@ -97,6 +111,9 @@ void NodeStatistics::check(const Forest& forest) const {
     if (!is_finite(Vec3(weight[id][0], weight[id][1], weight[id][2])) ||
         !is_finite(Vec3(weight_sq[id][0], weight_sq[id][1], weight_sq[id][2])))
       corrupt(id, "non-finite weight");
+    if (!is_finite(Vec3(moment1[id][0], moment1[id][1], moment1[id][2])) ||
+        !is_finite(Vec3(moment2[id][0], moment2[id][1], moment2[id][2])))
+      corrupt(id, "non-finite moment");
     if (!forest.has_children(id)) continue;
     std::uint64_t child_hits = 0;
     for (int c = 0; c < 4; ++c) child_hits += hits[forest.first_child(id) + c];

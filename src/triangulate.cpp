@@ -118,6 +118,22 @@ std::uint32_t PatchTriangulation::locate_leaf(double s, double t) const {
   return std::uint32_t(~leaf);
 }
 
+namespace {
+
+// Adds w times vertex `from`'s linear function, re-centred at `to`'s point, to `to`'s.
+void blend_fit(TriVertex& to, const TriVertex& from, double w) {
+  to.value += (from.value + from.ds * (to.s - from.s) + from.dt * (to.t - from.t)) * w;
+  to.ds += from.ds * w;
+  to.dt += from.dt * w;
+}
+void scale_fit(TriVertex& v, double k) {
+  v.value = v.value * k;
+  v.ds = v.ds * k;
+  v.dt = v.dt * k;
+}
+
+}  // namespace
+
 // Triangles come from the points where leaf corners meet (the faces of the dual of the leaf
 // subdivision) plus the boundary strip; see the header and docs/triangulation.md.
 void PatchTriangulation::build_triangles() {
@@ -128,7 +144,7 @@ void PatchTriangulation::build_triangles() {
   for (std::uint32_t i = 0; i < n; ++i) {
     const Leaf& l = leaves_[i];
     const double size = std::ldexp(1.0, -int(l.depth));
-    vertices_.push_back({(l.ix + 0.5) * size, (l.iy + 0.5) * size, l.value, VertexKind::leaf_centre, i});
+    vertices_.push_back({(l.ix + 0.5) * size, (l.iy + 0.5) * size, l.value, l.ds, l.dt, VertexKind::leaf_centre, i});
   }
 
   std::vector<CornerEntry> corners;
@@ -179,19 +195,22 @@ void PatchTriangulation::build_triangles() {
     if (on_boundary) {
       // Boundary vertex valued by the leaves cornering it, weighted by 1 / size: for two leaves this
       // is exactly the interpolant where their centres' edge crosses the edge they share.
-      Rgb sum;
+      // With fits, each leaf's fit at the vertex and the fits' gradients are blended alike.
+      TriVertex v{double(x) / double(grid), double(y) / double(grid)};
+      v.kind = VertexKind::boundary;
       double weight = 0;
       std::uint32_t deepest = UINT32_MAX;
       for (std::uint32_t leaf : at) {
         if (leaf == UINT32_MAX) continue;
         const double w = std::ldexp(1.0, leaves_[leaf].depth);
-        sum += leaves_[leaf].value * w;
+        blend_fit(v, vertices_[leaf], w);
         weight += w;
         if (deepest == UINT32_MAX || leaves_[leaf].depth > leaves_[deepest].depth) deepest = leaf;
       }
+      scale_fit(v, 1 / weight);
+      v.leaf = deepest;
       const auto id = std::uint32_t(vertices_.size());
-      vertices_.push_back({double(x) / double(grid), double(y) / double(grid), sum / weight,
-                           VertexKind::boundary, deepest});
+      vertices_.push_back(v);
       boundary_ids.emplace_back(key, id);
       if (count == 2) emit(id, at[first], at[(first + 1) % 4]);  // the corner between two boundary leaves
       // count == 1 is a patch corner: its leaf's two boundary-edge triangles meet there, nothing to add.
@@ -324,8 +343,12 @@ TriangleLocation PatchTriangulation::locate(double s, double t) const {
 Rgb PatchTriangulation::interpolate(double s, double t) const {
   const TriangleLocation at = locate(s, t);
   const auto& v = triangles_[at.triangle].v;
-  return vertices_[v[0]].value * at.bary[0] + vertices_[v[1]].value * at.bary[1] +
-         vertices_[v[2]].value * at.bary[2];
+  Rgb out;
+  for (int k = 0; k < 3; ++k) {
+    const TriVertex& x = vertices_[v[std::size_t(k)]];
+    out += (x.value + x.ds * (s - x.s) + x.dt * (t - x.t)) * at.bary[std::size_t(k)];
+  }
+  return out;
 }
 
 // ---- triangle patches ----------------------------------------------------------------------------
@@ -416,7 +439,7 @@ void PatchTriangulation::build_triangle_fans() {
   for (std::uint32_t i = 0; i < n; ++i) {
     const auto c = triangle_corners(leaves_[i], max_depth_);
     const double s = double(c[0][0] + c[1][0] + c[2][0]) * unit / 3, t = double(c[0][1] + c[1][1] + c[2][1]) * unit / 3;
-    vertices_.push_back({s, t, leaves_[i].value, VertexKind::leaf_centre, i});
+    vertices_.push_back({s, t, leaves_[i].value, leaves_[i].ds, leaves_[i].dt, VertexKind::leaf_centre, i});
   }
   // Distinct corners, by packed position.
   std::vector<std::uint64_t> keys;
@@ -429,7 +452,7 @@ void PatchTriangulation::build_triangle_fans() {
     return n + std::uint32_t(std::lower_bound(keys.begin(), keys.end(), pack(x, y)) - keys.begin());
   };
   for (std::uint64_t k : keys)
-    vertices_.push_back({double(key_x(k)) * unit, double(key_y(k)) * unit, Rgb{}, VertexKind::corner, 0});
+    vertices_.push_back({double(key_x(k)) * unit, double(key_y(k)) * unit, Rgb{}, Rgb{}, Rgb{}, VertexKind::corner, 0});
 
   // Each family: (line, position along it, vertex), sorted.
   struct OnLine {
@@ -497,6 +520,17 @@ void PatchTriangulation::fit_corner_values(const std::vector<std::vector<std::ui
       if (leaves_[l].depth > leaves_[deepest].depth) deepest = l;
     }
     v.leaf = deepest;
+    if (std::all_of(around.begin(), around.end(), [&](std::uint32_t l) { return leaves_[l].fitted; })) {
+      // Linear elements: the touching leaves' own fits, blended by inverse size as on quad boundaries.
+      double weight = 0;
+      for (std::uint32_t l : around) {
+        const double w = std::ldexp(1.0, leaves_[l].depth);
+        blend_fit(v, vertices_[l], w);
+        weight += w;
+      }
+      scale_fit(v, 1 / weight);
+      continue;
+    }
     double m[3][3] = {};
     for (std::uint32_t l : around) {
       const double row[3] = {1, (vertices_[l].s - v.s) / smallest, (vertices_[l].t - v.t) / smallest};
@@ -529,6 +563,26 @@ void PatchTriangulation::fit_corner_values(const std::vector<std::vector<std::ui
     for (int ch = 0; ch < kChannels; ++ch) value[ch] = std::clamp(value[ch], lo[ch], hi[ch]);
     v.value = value;
   }
+}
+
+std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value,
+                               const std::vector<Rgb>& node_ds, const std::vector<Rgb>& node_dt) {
+  std::vector<Leaf> leaves = patch_leaves(forest, patch, node_value);
+  std::size_t k = 0;
+  std::vector<NodeId> stack{forest.root(patch)};
+  while (!stack.empty()) {  // the same walk, so leaves[k] is the k-th current node met
+    const NodeId id = stack.back();
+    stack.pop_back();
+    if (forest.role(id) == Role::current) {
+      Leaf& l = leaves[k++];
+      l.fitted = true;
+      l.ds = node_ds.at(std::size_t(id));
+      l.dt = node_dt.at(std::size_t(id));
+    } else if (forest.has_children(id)) {
+      for (int c = 3; c >= 0; --c) stack.push_back(forest.first_child(id) + c);
+    }
+  }
+  return leaves;
 }
 
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value) {

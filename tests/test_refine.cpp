@@ -484,7 +484,7 @@ TEST(Due, VisitingOnlyTouchedNodesDecidesTheSame) {
       for (int k = 0; k < hits; ++k, ++photon) {
         const int p = int(rng() % 3);  // patch 3 is never hit
         const double s = u(rng) < 0.7 ? 0.3 * u(rng) : u(rng);
-        tally.record(all.f.locate(p, s, u(rng)), Hit{p, 0, 0, Rgb(u(rng), 0.5, 1)});
+        tally.record(all.f.locate(p, s, u(rng)), Hit{p, 0, 0, Rgb(u(rng), 0.5, 1)}, {});
       }
       all.st.add(all.f, tally);
       const std::vector<NodeId> touched = tally.touched();
@@ -511,7 +511,7 @@ TEST(EpochTallyPack, RoundTripsTheTouchedRows) {
   EpochTally a, b;
   a.reset(50);
   b.reset(50);
-  for (NodeId id : {3, 17, 17, 49}) a.record(id, Hit{0, 0, 0, Rgb(0.25, 0.5, 1)});
+  for (NodeId id : {3, 17, 17, 49}) a.record(id, Hit{0, 0, 0, Rgb(0.25, 0.5, 1)}, {0.25, -0.125});
   const std::vector<NodeId> touched = a.touched();
   EXPECT_EQ(touched, (std::vector<NodeId>{3, 17, 49}));
   std::vector<NodeId> ids;

@@ -10,6 +10,7 @@
 // (equivalent to the paper's "registered at each level"), so a node's hits always equal the sum of its
 // children's hits since the children were created.
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -99,8 +100,11 @@ struct Node {
 // h = n / 2: S >= h -> child 1 (S -= h); else T >= h -> child 2 (T -= h); else S + T < h -> child 0;
 // else child 3, whose own coordinates are (h - S, h - T) (it is rotated 180 degrees). A point on a
 // shared edge goes to the child tested first; every point of the triangle lands in exactly one leaf.
+// With `local`, also the point's own coordinates (a, b) in the node found (Node::local, to 2^-30 of
+// the patch), which the descent has at hand: the tally's moments need them.
 template <class Id, class HasChildren, class Child>
-Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Child&& child) {
+Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Child&& child,
+           std::array<double, 2>* local = nullptr) {
   constexpr std::uint32_t kOne = 1u << kMaxTreeDepth;
   const auto fixed = [](double x) {
     if (!(x >= 0.0)) return 0u;  // also NaN
@@ -110,12 +114,18 @@ Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Chi
   if (root == Cell::square) {
     S = std::min(S, kOne - 1);  // s == 1 ends in the last cell
     T = std::min(T, kOne - 1);
-    for (int bit = kMaxTreeDepth - 1; has_children(id); --bit)
-      id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
+    int bit = kMaxTreeDepth - 1;
+    for (; has_children(id); --bit) id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
+    if (local) {
+      // The bits below the node's depth: its own coordinates, in units of 2^-(bit + 1) of its side.
+      const std::uint32_t n = 1u << (bit + 1), mask = n - 1;
+      *local = {double(S & mask) / double(n), double(T & mask) / double(n)};
+    }
     return id;
   }
   T = std::min(T, kOne - S);
-  for (std::uint32_t h = kOne / 2; has_children(id); h /= 2) {
+  std::uint32_t n = kOne;  // the node's side in the integer coordinates
+  for (std::uint32_t h = kOne / 2; has_children(id); h /= 2, n /= 2) {
     int c;
     if (S >= h) {
       c = 1, S -= h;
@@ -128,6 +138,7 @@ Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Chi
     }
     id = child(id, c);
   }
+  if (local) *local = {double(S) / double(n), double(T) / double(n)};
   return id;
 }
 

@@ -6,6 +6,10 @@
 //  variance      a child differs when its estimate is more than k standard errors from the node's,
 //                standard errors from per-channel sums of squared weights, k = 1/sqrt(confidence).
 //  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
+//  +linear       (with variance) linear elements: a leaf carries the linear fit of its moments where the
+//                predicted gain exceeds the noise (raise_order), and a node splits when its previews
+//                differ by more than k standard errors from what the node's own linear fit predicts
+//                for them (docs/criteria.md, "Linear elements").
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -23,7 +27,18 @@ struct Criterion {
   std::vector<Stage> stages;  // tried in order of increasing hits
   double k = 0;               // variance: standard errors that make a child differ
   bool retest = true;         // after the last stage, test again at each multiple of its hits
+  bool linear = false;        // +linear: test previews against the node's linear fit
 };
+
+// Whether a method name (as stored in a result) asks for linear elements ("+linear").
+bool has_linear_elements(const std::string& method);
+
+// Raise the order of leaf `id` from constant to linear? The fit's coefficients c_k = m_k / (W <phi_k^2>)
+// (relative to the mean) are unbiased; keeping them removes the squared bias m_k^2 / <phi_k^2> per
+// channel and adds their noise Var m_k / <phi_k^2> ~ V, where V = sum w^2 - W^2 / photons is the
+// variance of the weight sum. Since E[m^2] = m^2 + Var m, the predicted gain is m^2 / <phi^2> - 2 V,
+// summed over both functions and the channels; raise where it is positive. `photons`: since the node's start.
+bool raise_order(const Forest& forest, const NodeStatistics& statistics, NodeId id, double photons);
 
 // The paper's Table 1 followed by the original stage: (300,33%) (600,22%) (1200,16%) (2400,11%) (4800,6%).
 std::vector<Stage> paper_stages();

@@ -1,14 +1,29 @@
 #pragma once
 // The answer a run produced, ready to evaluate anywhere on the diffuse surfaces: per patch the
 // piecewise-constant irradiance of the current leaves and its T-vertex-free interpolation (paper
-// section 5). Everything after a run (probe, render, export, error) reads a result through this.
+// section 5); for a method with linear elements (+linear) the interpolation blends the leaves' linear
+// fits (triangulate.hpp). Everything after a run (probe, render, export, error) reads a result through this.
 #include <string>
 #include <vector>
 
 #include "hmcrad/io/results.hpp"
+#include "hmcrad/statistics.hpp"
 #include "hmcrad/triangulate.hpp"
 
 namespace hmcrad {
+
+// A node's irradiance as a linear function of the patch's (s, t): E(s, t) = mean + ds (s - s_c) + dt (t - t_c)
+// about the node's centroid (s_c, t_c), W/m^2 per channel. The L2 projection of the irradiance onto
+// {1, phi1, phi2} over the node (basis.hpp), estimated from its moments: c_k = mean m_k / (W <phi_k^2>),
+// unbiased wherever the mean is (the moments are Monte Carlo estimates of integral E phi_k, as W of
+// integral E: local linear density estimation, Walter et al., ACM TOG 1997). Order 0 (zero gradient)
+// unless `linear` and raise_order says the slope pays for its noise.
+struct NodeFit {
+  Rgb mean, ds, dt;
+  bool linear = false;
+};
+NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
+                 std::uint64_t photons, double watts_per_weight, bool linear);
 
 class Solution {
  public:
@@ -27,9 +42,11 @@ class Solution {
   }
   // Per-node irradiance, indexed by NodeId (0 for nodes that are not current).
   const std::vector<Rgb>& node_irradiance() const { return node_irradiance_; }
+  bool linear_elements() const { return linear_; }
 
  private:
   RunFile file_;
+  bool linear_ = false;
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
 };

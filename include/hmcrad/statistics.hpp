@@ -7,9 +7,11 @@
 // Weights are accumulated as fixed-point integers (2^-32 resolution on relative weights <= 1, see
 // Tracer::watts_per_weight), so the sum over ranks and threads is exact and independent of how photons
 // were shared among them; the root converts once, in node-id order, when it adds an epoch.
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
+#include "hmcrad/basis.hpp"
 #include "hmcrad/hit.hpp"
 #include "hmcrad/quadtree.hpp"
 
@@ -19,6 +21,13 @@ inline constexpr double kFixedPointScale = 0x1p32;
 
 inline std::uint64_t to_fixed(double w) { return static_cast<std::uint64_t>(w * kFixedPointScale + 0.5); }
 inline double from_fixed(std::uint64_t f) { return static_cast<double>(f) / kFixedPointScale; }
+// Signed values (the moments) in the same fields, two's complement: unsigned addition wraps exactly as
+// signed addition would, so sums over threads and ranks (MPI_UINT64_T sums) stay exact. |w phi| <= 1,
+// so 10^9 hits stay far from 2^63 / 2^32.
+inline std::uint64_t to_fixed_signed(double x) {
+  return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::llround(x * kFixedPointScale)));
+}
+inline double from_fixed_signed(std::uint64_t f) { return static_cast<double>(static_cast<std::int64_t>(f)) / kFixedPointScale; }
 
 // The exact fields one hit adds to its node's tally row. A new per-node statistic adds its fields
 // here, its value in tally_hit, and its column in NodeStatistics (filled in NodeStatistics::add).
@@ -26,14 +35,19 @@ struct TallyFields {
   static constexpr int kHits = 0;                        // 1 per hit
   static constexpr int kWeight = kHits + 1;              // kChannels fields: w in fixed point
   static constexpr int kWeightSq = kWeight + kChannels;  // kChannels fields: w^2 in fixed point
-  static constexpr int kCount = kWeightSq + kChannels;   // fields per node
+  static constexpr int kMoment1 = kWeightSq + kChannels; // kChannels fields: w phi1 (basis.hpp), signed
+  static constexpr int kMoment2 = kMoment1 + kChannels;  // kChannels fields: w phi2, signed
+  static constexpr int kCount = kMoment2 + kChannels;    // fields per node
 };
 
-inline void tally_hit(const Hit& hit, std::uint64_t* row) {
+// `basis`: the node's linear basis at the hit (linear_basis of its own coordinates).
+inline void tally_hit(const Hit& hit, const BasisValues& basis, std::uint64_t* row) {
   row[TallyFields::kHits] += 1;
   for (int c = 0; c < kChannels; ++c) {
     row[TallyFields::kWeight + c] += to_fixed(hit.weight[c]);
     row[TallyFields::kWeightSq + c] += to_fixed(hit.weight[c] * hit.weight[c]);
+    row[TallyFields::kMoment1 + c] += to_fixed_signed(hit.weight[c] * basis[0]);
+    row[TallyFields::kMoment2 + c] += to_fixed_signed(hit.weight[c] * basis[1]);
   }
 }
 
@@ -44,7 +58,7 @@ class EpochTally {
 
   void reset(std::size_t node_count) { data_.assign(node_count * kFields, 0); }
   std::size_t node_count() const { return data_.size() / kFields; }
-  void record(NodeId id, const Hit& hit) { tally_hit(hit, row(id)); }
+  void record(NodeId id, const Hit& hit, const BasisValues& basis) { tally_hit(hit, basis, row(id)); }
   void prefetch(NodeId id) const { __builtin_prefetch(row(id), 1); }
   std::uint64_t* row(NodeId id) { return &data_[static_cast<std::size_t>(id) * kFields]; }
   const std::uint64_t* row(NodeId id) const { return &data_[static_cast<std::size_t>(id) * kFields]; }
@@ -69,6 +83,10 @@ struct NodeStatistics {
   std::vector<std::uint64_t> hits;
   std::vector<Rgb> weight;     // sum of hit weights per channel
   std::vector<Rgb> weight_sq;  // sum of squared hit weights per channel (for the variance criterion)
+  // Sums of hit weight x phi1 and x phi2 of the node's own linear basis (basis.hpp), per channel: with
+  // `weight`, the moments of the node's linear fit. A deepest node's come from the tally; an ancestor's
+  // are its children's mapped into its own basis (child_basis_map) as they are added.
+  std::vector<Rgb> moment1, moment2;
   // Hits a node had when its current preview children were created; hits - preview_base is what the
   // children have seen between them.
   std::vector<std::uint64_t> preview_base;
@@ -78,14 +96,17 @@ struct NodeStatistics {
   // Grows to `nodes` entries; new nodes start empty (what a node created by a split has seen).
   void resize(std::size_t nodes);
 
-  // Adds a hit total at node `id` (a deepest node) to it and to all of its ancestors.
-  void add(const Forest& forest, NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq);
+  // Adds a hit total at node `id` (a deepest node) to it and to all of its ancestors; the moments in
+  // the basis of `id`, mapped into each ancestor's.
+  void add(const Forest& forest, NodeId id, std::uint64_t hits, const Rgb& weight, const Rgb& weight_sq,
+           const Rgb& moment1 = {}, const Rgb& moment2 = {});
   // Adds an epoch's (reduced) tally to its nodes and their ancestors, in id order: every row, or only
   // the rows `touched` lists (ascending; the others are empty), which gives the same sums.
   void add(const Forest& forest, const EpochTally& tally);
   void add(const Forest& forest, const EpochTally& tally, const std::vector<NodeId>& touched);
   // After forest.split(id): the previews that became current keep what they collected (already a
-  // valid estimate of their own radiosity) and start their stage table again; new nodes start empty.
+  // valid estimate of their own radiosity, moments included, in their own basis) and start their stage
+  // table again; new nodes start empty, moments too (as counts: they see only photons after their start).
   void after_split(const Forest& forest, NodeId id);
 
   // Validates against the structure (checkpoint, results file): one entry per node, finite sums,

@@ -15,25 +15,46 @@ namespace hmcrad {
 class TallySink : public HitSink {
  public:
   TallySink(const Forest& forest, EpochTally& tally) : forest_(forest), tally_(tally) {}
-  void record(const Hit& hit) override { tally_.record(locate(hit.patch, hit.s, hit.t), hit); }
-  // record() in two steps, for the tracer (see UniformGrid::prepare): the node, its tally row loading.
-  NodeId prepare(const Hit& hit) {
-    const NodeId id = locate(hit.patch, hit.s, hit.t);
-    tally_.prefetch(id);
-    return id;
+  void record(const Hit& hit) override {
+    BasisValues basis;
+    tally_.record(locate(hit, basis), hit, basis);
   }
-  void commit(NodeId id, const Hit& hit) { tally_.record(id, hit); }
+  // record() in two steps, for the tracer (see UniformGrid::prepare): the node (and the hit's basis
+  // values in it), its tally row loading.
+  struct Prepared {
+    NodeId id;
+    BasisValues basis;
+  };
+  Prepared prepare(const Hit& hit) {
+    Prepared p;
+    p.id = locate(hit, p.basis);
+    tally_.prefetch(p.id);
+    return p;
+  }
+  void commit(const Prepared& p, const Hit& hit) { tally_.record(p.id, hit, p.basis); }
 
   // Forest::locate(patch, s, t), by the same descent (see descend() in quadtree.hpp).
   NodeId locate(int patch, double s, double t) const {
+    std::array<double, 2> local;
+    return locate(patch, s, t, local);
+  }
+
+ private:
+  // The node, and the hit's own coordinates in it turned into the node's linear basis.
+  NodeId locate(const Hit& hit, BasisValues& basis) const {
+    std::array<double, 2> local;
+    const NodeId id = locate(hit.patch, hit.s, hit.t, local);
+    basis = linear_basis(forest_.cell(forest_.root(hit.patch)) != Cell::square, local[0], local[1]);
+    return id;
+  }
+  NodeId locate(int patch, double s, double t, std::array<double, 2>& local) const {
     const NodeId* first_child = forest_.first_children().data();
     const NodeId root = forest_.roots().at(static_cast<std::size_t>(patch));
     return descend(
         root, forest_.cell(root), s, t, [first_child](NodeId id) { return first_child[id] != kNoNode; },
-        [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); });
+        [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); }, &local);
   }
 
- private:
   const Forest& forest_;
   EpochTally& tally_;
 };

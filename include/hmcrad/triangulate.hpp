@@ -20,6 +20,14 @@
 // least-squares linear fit of the centroid values of the leaves touching it, clamped to their range
 // (so linear functions are reproduced wherever a corner is surrounded by leaves), or their
 // inverse-size blend where the fit is undetermined (docs/triangulation.md, "Triangle patches").
+//
+// Leaves may carry a linear fit (Leaf::fitted, a gradient about the centre: linear elements,
+// docs/criteria.md). Then every vertex carries a linear function, not only a value: a centre its leaf's
+// fit, a boundary vertex or a triangle corner the inverse-size blend of the fits of the leaves around
+// it (so a corner is valued by its neighbours' fits, not by a plane through their centres), and
+// interpolate() blends the three vertices' functions, each evaluated at the point, by the barycentric
+// weights. On a triangle edge only its two vertices weigh, so the surface stays continuous; a linear
+// field is reproduced exactly; with zero gradients this is the piecewise-linear interpolant above.
 #include <array>
 #include <cstdint>
 #include <span>
@@ -36,8 +44,10 @@ namespace hmcrad {
 struct Leaf {
   std::uint8_t depth = 0;
   std::uint32_t ix = 0, iy = 0;
-  Rgb value;
+  Rgb value;  // the mean; with a fit, its value at the centre (centroid)
   Cell cell = Cell::square;
+  bool fitted = false;  // a linear element: value + ds (s - centre s) + dt (t - centre t)
+  Rgb ds, dt;           // per unit s and t of the patch
 };
 
 inline constexpr int kMaxLeafDepth = 31;  // as Node: bounds use 1u << depth
@@ -49,6 +59,7 @@ enum class VertexKind : std::uint8_t { leaf_centre = 0, boundary = 1, corner = 2
 struct TriVertex {
   double s = 0, t = 0;
   Rgb value;
+  Rgb ds, dt;  // the vertex's linear function about (s, t) (zero unless leaves are fitted)
   VertexKind kind = VertexKind::leaf_centre;
   // leaf_centre: the leaf it is the centre of. boundary: the deepest leaf having it as a corner (ties:
   // lowest index); its value is a blend of the one or two leaves cornering it (see boundary_value).
@@ -130,5 +141,8 @@ class PatchTriangulation {
 
 // The current leaves of `patch` in `forest`, each valued node_value[id] (indexed by NodeId).
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value);
+// The same with linear fits: node_ds, node_dt the gradients per unit patch s, t about each node's centre.
+std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value,
+                               const std::vector<Rgb>& node_ds, const std::vector<Rgb>& node_dt);
 
 }  // namespace hmcrad

@@ -1,0 +1,324 @@
+// Linear moment tallies and the linear elements built on them (basis.hpp, statistics.hpp, solution.hpp,
+// the +linear rules in refine.cpp): the tallied moments are the exact sums every ancestor's basis gives,
+// the per-leaf fit is unbiased, the display reproduces a linear field, the raise-order and split rules
+// tell a slope and a curvature from noise.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "forest_fixture.hpp"
+#include "hmcrad/basis.hpp"
+#include "hmcrad/errors.hpp"
+#include "hmcrad/refine.hpp"
+#include "hmcrad/solution.hpp"
+#include "hmcrad/tally.hpp"
+#include "hmcrad/triangulate.hpp"
+#include "scene_fixtures.hpp"
+
+namespace hmcrad {
+namespace {
+
+using fixtures::Tree;
+
+Forest random_forest(std::uint32_t seed, int max_depth, int splits) {
+  Forest f = Forest::adaptive({Cell::square, Cell::triangle}, max_depth, {0, 0});
+  std::mt19937 rng(seed);
+  for (int k = 0; k < splits; ++k) {
+    std::vector<NodeId> splittable;
+    for (NodeId id : f.current_nodes())
+      if (f.has_children(id)) splittable.push_back(id);
+    if (splittable.empty()) break;
+    f.split(splittable[rng() % splittable.size()], 0);
+  }
+  return f;
+}
+
+// A point on patch 0 (square) or 1 (triangle), uniform in area.
+void random_point(int patch, std::mt19937_64& rng, double& s, double& t) {
+  std::uniform_real_distribution<double> u(0, 1);
+  s = u(rng), t = u(rng);
+  if (patch == 1 && s + t > 1) s = 1 - s, t = 1 - t;
+}
+
+TEST(Basis, ChildMapsReproduceTheParentBasis) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (Cell cell : {Cell::square, Cell::triangle, Cell::triangle_flipped}) {
+    const Node parent{.depth = 3, .cell = cell, .ix = 2, .iy = 5};
+    const bool triangle = cell != Cell::square;
+    for (int c = 0; c < 4; ++c) {
+      const ChildCell cc = child_cell(cell, parent.ix, parent.iy, c);
+      const Node child{.depth = 4, .cell = cc.cell, .ix = cc.ix, .iy = cc.iy};
+      const ChildBasisMap map = child_basis_map(cell, c);
+      for (int k = 0; k < 50; ++k) {
+        double a = u(rng), b = u(rng), s, t, pa, pb;
+        if (triangle && a + b > 1) a = 1 - a, b = 1 - b;
+        child.patch_point(a, b, s, t);
+        parent.local(s, t, pa, pb);
+        const BasisValues pc = linear_basis(triangle, a, b), pp = linear_basis(triangle, pa, pb);
+        for (int i = 0; i < kBasis; ++i)
+          EXPECT_NEAR(pp[i], map.offset[i] + map.scale[i][0] * pc[0] + map.scale[i][1] * pc[1], 1e-14);
+      }
+    }
+  }
+}
+
+TEST(Basis, IsOrthogonalWithTheStatedNorms) {
+  // Midpoint sums over a fine grid of the cell: <phi_k> = 0, <phi1 phi2> = 0, <phi_k^2> = basis_norm.
+  for (bool triangle : {false, true}) {
+    const int m = 400;
+    double n = 0, sum[2] = {}, cross = 0, sq[2] = {};
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < m; ++i) {
+        const double a = (i + 0.5) / m, b = (j + 0.5) / m;
+        if (triangle && a + b > 1) continue;
+        const BasisValues p = linear_basis(triangle, a, b);
+        n += 1, sum[0] += p[0], sum[1] += p[1], cross += p[0] * p[1], sq[0] += p[0] * p[0], sq[1] += p[1] * p[1];
+      }
+    const BasisValues norm = basis_norm(triangle);
+    EXPECT_NEAR(sum[0] / n, 0, 2e-3);
+    EXPECT_NEAR(sum[1] / n, 0, 2e-3);
+    EXPECT_NEAR(cross / n, 0, 2e-3);
+    EXPECT_NEAR(sq[0] / n, norm[0], 2e-3);
+    EXPECT_NEAR(sq[1] / n, norm[1], 2e-3);
+  }
+}
+
+// Hits tallied at their deepest node by TallySink (the descent's own coordinates, fixed point) and
+// added up the tree by NodeStatistics (child_basis_map) give every node the sums of w phi_k of its own
+// basis at Node::local, computed here directly for each ancestor of each hit.
+TEST(Moments, EveryAncestorHoldsTheDirectSumsOfItsBasis) {
+  const Forest f = random_forest(3, 7, 150);
+  EpochTally tally;
+  tally.reset(f.size());
+  TallySink sink(f, tally);
+  std::vector<Rgb> direct1(f.size()), direct2(f.size());
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int k = 0; k < 20000; ++k) {
+    const int patch = k % 2;
+    double s, t;
+    random_point(patch, rng, s, t);
+    const Hit hit{patch, s, t, Rgb(u(rng), 0.5, 1.0)};
+    sink.record(hit);
+    for (NodeId id = f.locate(patch, s, t); id != kNoNode; id = f.parent(id)) {
+      const Node n = f.node(id);
+      double a, b;
+      n.local(s, t, a, b);
+      const BasisValues p = linear_basis(n.is_triangle(), a, b);
+      direct1[id] += hit.weight * p[0];
+      direct2[id] += hit.weight * p[1];
+    }
+  }
+  NodeStatistics st;
+  st.resize(f.size());
+  st.add(f, tally);
+  st.check(f);
+
+  for (NodeId id = 0; id < NodeId(f.size()); ++id)
+    for (int c = 0; c < kChannels; ++c) {
+      ASSERT_NEAR(st.moment1[id][c], direct1[id][c], 1e-5 * std::ldexp(1.0, f.depth(id))) << "node " << id;
+      ASSERT_NEAR(st.moment2[id][c], direct2[id][c], 1e-5 * std::ldexp(1.0, f.depth(id))) << "node " << id;
+    }
+  // And the comparison can fail: the moments are not all zero.
+  double largest = 0;
+  for (const Rgb& m : st.moment1) largest = std::max(largest, std::abs(m[0]));
+  EXPECT_GT(largest, 10.0);
+}
+
+// Tallies made by parts (threads, ranks) and merged are bit-identical to one tally: signed moments too.
+TEST(Moments, MergedTalliesAreExact) {
+  const Forest f = random_forest(4, 6, 80);
+  EpochTally whole, part[3];
+  whole.reset(f.size());
+  for (auto& p : part) p.reset(f.size());
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(0, 1);
+  TallySink all(f, whole);
+  for (int k = 0; k < 30000; ++k) {
+    const int patch = k % 2;
+    double s, t;
+    random_point(patch, rng, s, t);
+    const Hit hit{patch, s, t, Rgb(u(rng), u(rng), 1.0)};
+    all.record(hit);
+    TallySink one(f, part[rng() % 3]);
+    one.record(hit);
+  }
+  part[0].merge(part[1]);
+  part[0].merge(part[2]);
+  EXPECT_EQ(part[0].data(), whole.data());
+}
+
+// ---- the fit --------------------------------------------------------------------------------------
+
+// Photons landing on a unit floor with density q (1 + alpha (s - 1/2) + beta (t - 1/2) + gamma ((s - 1/2)^2 - 1/12)),
+// weight 1 in every channel: irradiance (watts_per_weight = 1, area 1) E = q * that per photon.
+struct Field {
+  double alpha = 0, beta = 0, gamma = 0, q = 0.8;
+  double density(double s, double t) const {
+    return 1 + alpha * (s - 0.5) + beta * (t - 0.5) + gamma * ((s - 0.5) * (s - 0.5) - 1.0 / 12);
+  }
+  double peak() const { return 1 + 0.5 * (std::abs(alpha) + std::abs(beta)) + std::abs(gamma) / 6; }
+};
+
+void shoot(const Field& field, const Forest& f, EpochTally& tally, std::uint64_t photons, std::mt19937_64& rng) {
+  TallySink sink(f, tally);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (std::uint64_t k = 0; k < photons; ++k) {
+    if (u(rng) >= field.q) continue;
+    for (;;) {  // rejection sampling of the density
+      const double s = u(rng), t = u(rng);
+      if (u(rng) * field.peak() <= field.density(s, t)) {
+        sink.record(Hit{0, s, t, Rgb(1, 1, 1)});
+        break;
+      }
+    }
+  }
+}
+
+Scene unit_floor() {
+  Scene scene;
+  scene.patches.push_back({"floor", fixtures::axis_rect(1, 0.0, 0, 1, 0, 1, +1), Rgb(0.5, 0.5, 0.5)});
+  return scene;
+}
+
+// On a 4 x 4 grid, 400,000 photons (~20,000 hits a leaf): each leaf's fitted gradient against the
+// field's (q alpha, q beta). z = (estimate - truth) / SE, SE = mean / (size sqrt(n <phi^2>)) (the
+// standard error of c_k = m_k / (W <phi^2>) with Var m_k ~ n <phi^2>, scaled to patch units). For an
+// unbiased fit the 32 z-scores have mean 0 +- 1/sqrt(32) and RMS 1: accept |mean| < 4/sqrt(32) and RMS
+// in [0.62, 1.40] (chi-square with 32 degrees of freedom, 0.1% in each tail).
+TEST(LinearFit, IsUnbiasedWithinItsStandardError) {
+  const Scene scene = unit_floor();
+  const Field field{.alpha = 0.8, .beta = -0.6};
+  Tree tree(Forest::uniform(1, 2));
+  EpochTally tally;
+  tally.reset(tree.f.size());
+  std::mt19937_64 rng(17);
+  const std::uint64_t photons = 400000;
+  shoot(field, tree.f, tally, photons, rng);
+  tree.st.add(tree.f, tally);
+  double sum = 0, sum_sq = 0;
+  int count = 0;
+  for (NodeId id : tree.f.current_nodes()) {
+    const NodeFit fit = fit_node(tree.f, tree.st, id, scene, photons, 1.0, true);
+    ASSERT_TRUE(fit.linear) << "a slope of 9 standard errors must raise the order";
+    const double n = double(tree.st.hits[id]), size = tree.f.node(id).size();
+    const double se = fit.mean[0] / (size * std::sqrt(n / 12.0));
+    for (const double z : {(fit.ds[0] - field.q * field.alpha) / se, (fit.dt[0] - field.q * field.beta) / se}) {
+      sum += z, sum_sq += z * z, ++count;
+    }
+  }
+  EXPECT_LT(std::abs(sum / count), 4 / std::sqrt(double(count)));
+  const double rms = std::sqrt(sum_sq / count);
+  EXPECT_GT(rms, 0.62);
+  EXPECT_LT(rms, 1.40);
+}
+
+// Where the field is flat, the slopes are noise: the order is raised where the two coefficients' z^2
+// sum exceeds 4 (m^2 / <phi^2> > 2 V each, on average), P = exp(-2) = 13.5% for a chi-square with 2 degrees
+// of freedom. Of 64 leaves accept at most 30% (3.8 standard deviations of a binomial(64, 0.135) above).
+TEST(LinearFit, FlatLightStaysConstant) {
+  const Scene scene = unit_floor();
+  Tree tree(Forest::uniform(1, 3));
+  EpochTally tally;
+  tally.reset(tree.f.size());
+  std::mt19937_64 rng(23);
+  const std::uint64_t photons = 400000;
+  shoot(Field{}, tree.f, tally, photons, rng);
+  tree.st.add(tree.f, tally);
+  int raised = 0;
+  for (NodeId id : tree.f.current_nodes()) raised += fit_node(tree.f, tree.st, id, scene, photons, 1.0, true).linear;
+  EXPECT_LE(raised, 64 * 30 / 100);
+  // Without +linear no leaf is ever fitted.
+  for (NodeId id : tree.f.current_nodes()) EXPECT_FALSE(fit_node(tree.f, tree.st, id, scene, photons, 1.0, false).linear);
+}
+
+// ---- the display ----------------------------------------------------------------------------------
+
+// Leaves of mixed depth carrying the exact fit of a linear field: the continuous surface is that field
+// everywhere, on square and on triangle patches (constant leaves give a different surface, so the
+// comparison can fail).
+TEST(LinearDisplay, ReproducesALinearField) {
+  const Forest f = random_forest(8, 6, 120);
+  const auto field = [](int ch, double s, double t) { return 2.0 + ch + 1.5 * s - 0.75 * t; };
+  std::vector<Rgb> value(f.size()), ds(f.size()), dt(f.size());
+  for (NodeId id : f.current_nodes()) {
+    const Node n = f.node(id);
+    const auto centre = basis_centre(n.is_triangle());
+    double s, t;
+    n.patch_point(centre[0], centre[1], s, t);
+    for (int ch = 0; ch < kChannels; ++ch) value[id][ch] = field(ch, s, t), ds[id][ch] = 1.5, dt[id][ch] = -0.75;
+  }
+  std::mt19937_64 rng(4);
+  for (int patch : {0, 1}) {
+    const PatchTriangulation fitted(patch_leaves(f, patch, value, ds, dt));
+    const PatchTriangulation constant(patch_leaves(f, patch, value));
+    double worst_fitted = 0, worst_constant = 0;
+    for (int k = 0; k < 5000; ++k) {
+      double s, t;
+      random_point(patch, rng, s, t);
+      for (int ch = 0; ch < kChannels; ++ch) {
+        worst_fitted = std::max(worst_fitted, std::abs(fitted.interpolate(s, t)[ch] - field(ch, s, t)));
+        worst_constant = std::max(worst_constant, std::abs(constant.interpolate(s, t)[ch] - field(ch, s, t)));
+      }
+    }
+    EXPECT_LT(worst_fitted, 1e-12) << "patch " << patch;
+    EXPECT_GT(worst_constant, 1e-3) << "patch " << patch;
+  }
+}
+
+// ---- the split rule -------------------------------------------------------------------------------
+
+Criterion linear_criterion() {
+  Criterion c;
+  c.measure = Measure::variance;
+  c.linear = true;
+  c.stages = {{4800, 0.06}};
+  c.k = 1 / std::sqrt(0.1);
+  return c;
+}
+
+// The fraction of 40 seeds in which a node whose previews saw `photons` of `field` splits.
+double split_rate(const Field& field, const Criterion& criterion, std::uint64_t photons, std::uint64_t seed) {
+  int splits = 0;
+  const int trials = 40;
+  for (int trial = 0; trial < trials; ++trial) {
+    Tree tree(Forest::adaptive(1, 4));
+    EpochTally tally;
+    tally.reset(tree.f.size());
+    std::mt19937_64 rng(seed + std::uint64_t(trial));
+    shoot(field, tree.f, tally, photons, rng);
+    tree.st.add(tree.f, tally);
+    splits += differs(tree.f, tree.st, tree.root(0), criterion, criterion.stages[0], photons);
+  }
+  return double(splits) / trials;
+}
+
+// A linear field is what the node's own fit models: splitting gains nothing. Under the null the
+// statistic sum of 12 squared residuals (9 independent) over their variance is about chi-square(9),
+// and 2 E = 18 is its 96.5% point, so a split in 3.5% of seeds; accept up to 20% of 40 (3.5 standard
+// deviations above). The constant-element variance test splits nearly always on the same slope (the
+// rule differs); a curvature the fit cannot follow splits it nearly always.
+TEST(LinearSplit, FollowsCurvatureNotSlope) {
+  const Field slope{.alpha = 1.2, .beta = 0.8}, curved{.alpha = 1.2, .gamma = 6};
+  const std::uint64_t photons = 60000;
+  EXPECT_LE(split_rate(slope, linear_criterion(), photons, 100), 0.20);
+  Criterion constant = linear_criterion();
+  constant.linear = false;
+  EXPECT_GE(split_rate(slope, constant, photons, 100), 0.9);
+  EXPECT_GE(split_rate(curved, linear_criterion(), photons, 200), 0.9);
+}
+
+TEST(LinearSplit, ParsedAsAModifierOfTheVarianceMeasure) {
+  const RunSettings settings;
+  EXPECT_TRUE(parse_criterion("variance+multistage+linear", settings).linear);
+  EXPECT_FALSE(parse_criterion("variance+multistage", settings).linear);
+  EXPECT_THROW(parse_criterion("count+linear", settings), InputError);
+  EXPECT_THROW(parse_criterion("variance+linear+linear", settings), InputError);
+  EXPECT_TRUE(has_linear_elements("variance+multistage+linear"));
+  EXPECT_FALSE(has_linear_elements("variance+multistage"));
+}
+
+}  // namespace
+}  // namespace hmcrad
