@@ -21,6 +21,7 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PNG REQUIRED)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+include(GNUInstallDirs)
 
 add_compile_options(-Wall -Wextra)
 if(HMCRAD_SANITIZE)
@@ -31,15 +32,44 @@ endif()
 # One library holds every concept (one .cpp per header); the executables are thin.
 file(GLOB HMCRAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
 add_library(hmcrad_core STATIC ${HMCRAD_SOURCES})
-target_include_directories(hmcrad_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR}
-                                              ${PROJECT_BINARY_DIR}/generated)
+add_library(hmcrad::core ALIAS hmcrad_core)
+set_target_properties(hmcrad_core PROPERTIES EXPORT_NAME core)
+target_include_directories(hmcrad_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                              $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                                              ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(hmcrad_core PUBLIC MPI::MPI_CXX embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
                                          tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG)
 configure_file(${PROJECT_SOURCE_DIR}/include/hmcrad/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/hmcrad/version.hpp @ONLY)
+# The source revision is taken at every build (not only at configure time); only src/provenance.cpp sees it.
+add_custom_target(hmcrad_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DFALLBACK=${PROJECT_VERSION}-unknown
+          -DOUT=${PROJECT_BINARY_DIR}/generated/hmcrad/revision.hpp -P ${PROJECT_SOURCE_DIR}/cmake/revision.cmake
+  BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/hmcrad/revision.hpp
+  COMMENT "Source revision")
+add_dependencies(hmcrad_core hmcrad_revision)
+
+# The viewer's page (viewer/) and three.js from npm (scripts/install-deps.sh runs npm ci in viewer/)
+# are compiled into the program, so `hmcrad view` needs nothing at run time.
+set(HMCRAD_THREE_JS ${PROJECT_SOURCE_DIR}/viewer/node_modules/three/build/three.min.js)
+set(HMCRAD_VIEW_DEPS ${PROJECT_SOURCE_DIR}/viewer/index.html ${PROJECT_SOURCE_DIR}/viewer/viewer.js
+                     ${PROJECT_SOURCE_DIR}/cmake/embed.cmake)
+if(EXISTS ${HMCRAD_THREE_JS})
+  list(APPEND HMCRAD_VIEW_DEPS ${HMCRAD_THREE_JS})
+else()
+  message(WARNING "three.js not found (${HMCRAD_THREE_JS}): 'hmcrad view' will refuse to run; "
+                  "run scripts/install-deps.sh and configure again")
+endif()
+add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/generated/view_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUT=${PROJECT_BINARY_DIR}/generated/view_assets.cpp -DTHREE=${HMCRAD_THREE_JS}
+          -DSOURCE=${PROJECT_SOURCE_DIR}/viewer -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${HMCRAD_VIEW_DEPS}
+  COMMENT "Viewer page and three.js")
 
 file(GLOB HMCRAD_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
-add_executable(hmcrad ${HMCRAD_CLI_SOURCES})
+add_executable(hmcrad ${HMCRAD_CLI_SOURCES} ${PROJECT_BINARY_DIR}/generated/view_assets.cpp)
+target_include_directories(hmcrad PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)
 target_link_libraries(hmcrad PRIVATE hmcrad_core)
 
 # Benchmarks print figures; they are programs, never timed tests.
@@ -54,3 +84,5 @@ if(HMCRAD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+include(cmake/install.cmake)

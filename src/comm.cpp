@@ -40,6 +40,22 @@ void Comm::broadcast(std::string& bytes) const {
   if (n > 0) MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
 }
 
+std::vector<std::string> Comm::gather_to_root(const std::string& text) const {
+  if (size_ == 1) return {text};
+  const int n = static_cast<int>(text.size());
+  std::vector<int> sizes(is_root() ? size_ : 0), offsets(is_root() ? size_ : 0);
+  MPI_Gather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::string all;
+  if (is_root()) {
+    for (int r = 0, at = 0; r < size_; at += sizes[r], ++r) offsets[r] = at;
+    all.resize(std::size_t(offsets.back() + sizes.back()));
+  }
+  MPI_Gatherv(text.data(), n, MPI_CHAR, all.data(), sizes.data(), offsets.data(), MPI_CHAR, 0, MPI_COMM_WORLD);
+  std::vector<std::string> out;
+  for (std::size_t r = 0; r < sizes.size(); ++r) out.push_back(all.substr(std::size_t(offsets[r]), std::size_t(sizes[r])));
+  return out;
+}
+
 bool Comm::any(bool flag) const {
   int local = flag ? 1 : 0, global = local;
   if (size_ > 1) MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-// Geometry choices (measured on this machine, see bench_throughput and /work/shared/MEASURED.md):
+// Geometry choices (measured with bench_throughput, docs/performance.md):
 // - Patches and lights are RTC_GEOMETRY_TYPE_QUAD meshes, one mesh per kind, primID = index into the
 //   scene's vector. Quads beat triangle pairs by ~1.5x in Embree 3 and their hit (u, v) is the patch's
 //   own (s, t), so no barycentric conversion is needed.

@@ -16,6 +16,7 @@
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/progress.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/run_state.hpp"
 #include "hmcrad/tally.hpp"
@@ -276,6 +277,7 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   const std::string method = scene.settings.method;
   loop.meta.method = method;
   loop.meta.ranks = comm.size();
+  loop.meta.hosts = comm.gather_to_root(host_name());
   loop.uniform = method == "uniform";
   try {
     if (!loop.uniform) loop.criterion = parse_criterion(method, scene.settings);

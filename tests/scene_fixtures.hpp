@@ -1,5 +1,5 @@
 #pragma once
-// The canonical scenes of /work/shared/SCENES.md built in code, so transport tests do not depend on the
+// The shipped scenes (docs/scenes.md) built in code, so transport tests do not depend on the
 // TOML loader (test_transport checks that config/*.toml describe the same scenes).
 #include <string>
 #include <utility>

@@ -1,4 +1,4 @@
-// End to end on scene1 (issue 3): after 2x10^5 photons the multistage mesh is finer along the
+// End to end on scene1: after 2x10^5 photons the multistage mesh is finer along the
 // occluder's penumbra and in the sphere's caustic on the floor than in a uniformly lit region of the
 // floor, and finer there than the single-stage mesh.
 #include <gtest/gtest.h>

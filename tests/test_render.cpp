@@ -91,6 +91,32 @@ TEST(DisplayMapping, SrgbEncoding) {
   EXPECT_EQ(m.encode(0.001), 3);  // linear segment: 12.92 * 0.001 * 255 = 3.29
 }
 
+TEST(ToneCurve, AcesCompressesHighlightsInsteadOfClipping) {
+  // Narkowicz's fit: 0 at 0, about 0.8 at 1, still below 1 at 5 (clipping is at 1.0 already).
+  EXPECT_EQ(tone(ToneCurve::aces, 0.0), 0.0);
+  EXPECT_NEAR(tone(ToneCurve::aces, 1.0), 2.54 / 3.16, 1e-12);
+  EXPECT_LT(tone(ToneCurve::aces, 5.0), 1.0);
+  EXPECT_GT(tone(ToneCurve::aces, 5.0), tone(ToneCurve::aces, 2.0));  // highlights keep their order
+  EXPECT_EQ(tone(ToneCurve::clip, 5.0), 1.0);
+  EXPECT_DOUBLE_EQ(tone(ToneCurve::reinhard, 3.0), 0.75);
+  for (ToneCurve c : {ToneCurve::aces, ToneCurve::reinhard, ToneCurve::clip})
+    for (double y : {0.05, 0.5, 0.9}) EXPECT_NEAR(tone(c, tone_inverse(c, y)), y, 1e-12) << tone_curve_name(c);
+  EXPECT_EQ(parse_tone_curve("aces"), ToneCurve::aces);
+  EXPECT_FALSE(parse_tone_curve("filmic"));
+}
+
+TEST(ToneCurve, AutoExposureTakesTheLogAverageToMiddleGrey) {
+  std::vector<Rgb> values{Rgb(0, 0, 0)};  // black is left out of the average
+  for (int i = 0; i < 500; ++i) values.push_back(Rgb(0.5, 0.5, 0.5)), values.push_back(Rgb(8, 8, 8));
+  const DisplayMapping m = DisplayMapping::automatic(values, ToneCurve::aces);
+  EXPECT_NEAR(m.scale(), 0.18 / 2.0, 1e-12);  // log-average of 0.5 and 8 is 2
+  EXPECT_LT(m.display(8.0 * 10), 1.0);        // far above the key still short of white
+  EXPECT_GT(m.encode(80.0), m.encode(8.0));
+  std::vector<Rgb> ramp;
+  for (int i = 1; i <= 1000; ++i) ramp.push_back(Rgb(i, i, i));
+  EXPECT_EQ(DisplayMapping::automatic(ramp).scale(), 0.9 / 990);  // clip: as before
+}
+
 TEST(Camera, CentreRayLooksAtTheTarget) {
   Camera c;
   c.eye = {1, 2, 3};

@@ -23,6 +23,8 @@ class Comm {
   void reduce_sum_to_root(std::vector<std::uint64_t>& data) const;
   // Root's bytes to every rank (size first, then content).
   void broadcast(std::string& bytes) const;
+  // Every rank's text, in rank order, on the root (empty elsewhere); collective.
+  std::vector<std::string> gather_to_root(const std::string& text) const;
   // True on every rank if it is true on any rank (agreeing on a stop request at an epoch boundary).
   bool any(bool flag) const;
   void barrier() const;

@@ -19,7 +19,7 @@ struct RunOptions {
   std::uint64_t checkpoint_every_epochs = 0;
   double checkpoint_seconds = 0;
   bool quiet = false;
-  std::string reference;                   // record the error against this reference (issue 6)
+  std::string reference;                   // record the error against this reference in /history
 };
 
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".

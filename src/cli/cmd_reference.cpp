@@ -8,6 +8,7 @@
 #include "hmcrad/comm.hpp"
 #include "hmcrad/evaluate.hpp"
 #include "hmcrad/io/results.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/run.hpp"
 
 namespace hmcrad::cli {
@@ -61,6 +62,7 @@ int make_reference(const ReferenceArgs& a, int* argc, char*** argv) {
                                           ? std::filesystem::path(".")
                                           : std::filesystem::path(path).parent_path());
   Comm comm(argc, argv);
+  const std::vector<std::string> hosts = comm.gather_to_root(host_name());  // collective: before the root goes on alone
   const std::string half[2] = {path + ".half-a.h5", path + ".half-b.h5"};
   for (int h = 0; h < 2; ++h) {
     scene.settings.seed = a.seed + std::uint64_t(h);
@@ -78,6 +80,7 @@ int make_reference(const ReferenceArgs& a, int* argc, char*** argv) {
   RunMeta meta = fa.meta;
   meta.reference_noise = noise;
   meta.ranks = comm.size();
+  meta.hosts = hosts;
   scene.settings.photons = a.photons;
   scene.settings.seed = a.seed;
   write_run_file(path, false, scene, meta, combine(fa, fb));

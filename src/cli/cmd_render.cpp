@@ -18,6 +18,7 @@ struct RenderArgs {
   std::string result, out;
   RenderOptions options;
   std::optional<double> exposure, fov;
+  std::string tone = "aces";
   std::vector<double> eye, look_at, up;
   bool force = false, quiet = false;
 };
@@ -48,18 +49,19 @@ void check_outputs(const RenderArgs& a) {
 
 int run_render(const RenderArgs& a) {
   check_outputs(a);
+  const ToneCurve curve = *parse_tone_curve(a.tone);  // checked by the option
   const Solution solution = Solution::load(a.result);
   const Camera camera = choose_camera(solution.scene(), a);
   RenderStats stats;
   const Image image = render(solution, camera, a.options, &stats);
   write_exr(a.out, image);
-  const DisplayMapping mapping = DisplayMapping::choose(a.exposure, pixels(image));
+  const DisplayMapping mapping = DisplayMapping::choose(a.exposure, pixels(image), curve);
   write_png(preview_path(a.out), to_display(image, mapping));
   if (!a.quiet)
-    std::fprintf(stderr, "hmcrad: wrote %s and %s: %d x %d, %d spp, %s%s, exposure %+.2f stops, %.2f s\n",
+    std::fprintf(stderr, "hmcrad: wrote %s and %s: %d x %d, %d spp, %s%s, exposure %+.2f stops, %s, %.2f s\n",
                  a.out.c_str(), preview_path(a.out).c_str(), image.width, image.height, a.options.spp,
                  a.options.interpolate ? "interpolated" : "constant", a.options.show_mesh ? " with mesh" : "",
-                 std::log2(mapping.scale()), stats.seconds);
+                 std::log2(mapping.scale()), a.tone.c_str(), stats.seconds);
   return 0;
 }
 
@@ -76,8 +78,9 @@ void add_render(CLI::App& app, Action& action) {
   cmd->add_option("--height", args->options.height, "Image height in pixels (default: the camera's)")->check(CLI::Range(1, 16384));
   cmd->add_option("--spp", args->options.spp, "Samples per pixel (stratified)")->capture_default_str()->check(CLI::Range(1, 4096));
   cmd->add_option("--exposure", args->exposure,
-                  "PNG exposure in stops: scale 2^E on the linear radiance (default: auto, the 99th percentile "
-                  "luminance shown at 0.9)");
+                  "PNG exposure in stops: scale 2^E on the linear radiance (default: auto: the log-average "
+                  "luminance at 0.18 with a tone curve, the 99th percentile at 0.9 with --tone clip)");
+  add_tone_option(cmd, args->tone);
   cmd->add_option("--eye", args->eye, "Camera position x y z (overrides the scene's camera)")->expected(3);
   cmd->add_option("--look-at", args->look_at, "Point the camera looks at, x y z")->expected(3);
   cmd->add_option("--up", args->up, "Camera up direction, x y z")->expected(3);

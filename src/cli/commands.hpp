@@ -14,6 +14,7 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv);
 void add_probe(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
 void add_export(CLI::App& app, Action& action);
+void add_view(CLI::App& app, Action& action);
 void add_error(CLI::App& app, Action& action);
 void add_reference(CLI::App& app, Action& action, int* argc, char*** argv);
 
@@ -23,5 +24,8 @@ int launcher_rank();
 
 // Prints "hmcrad: message" on rank 0 and returns the input-error exit code.
 int input_error(const std::string& message);
+
+// --tone NAME for the commands that make display colours (render, export, view); default aces.
+void add_tone_option(CLI::App* cmd, std::string& tone);
 
 }  // namespace hmcrad::cli

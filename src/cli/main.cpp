@@ -4,6 +4,8 @@
 
 #include "commands.hpp"
 #include "hmcrad/errors.hpp"
+#include "hmcrad/io/image.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad::cli {
@@ -19,13 +21,24 @@ int input_error(const std::string& message) {
   return kExitInputError;
 }
 
+void add_tone_option(CLI::App* cmd, std::string& tone) {
+  cmd->add_option("--tone", tone,
+                  std::string("Tone curve from exposed radiance to display: ") + kToneCurveNames +
+                      " (aces: a filmic shoulder instead of clipping highlights)")
+      ->capture_default_str()
+      ->check([](const std::string& v) {
+        return parse_tone_curve(v) ? std::string() : "unknown tone curve '" + v + "'; use one of " + kToneCurveNames;
+      });
+}
+
 }  // namespace hmcrad::cli
 
 int main(int argc, char** argv) {
   using namespace hmcrad;
   CLI::App app{"hmcrad: view-independent global illumination by photon shooting into adaptive quad-trees\n"
-               "(hierarchical Monte Carlo radiosity). Run a scene, then probe, render or export its result."};
-  app.set_version_flag("--version", std::string("hmcrad ") + kVersion);
+               "(hierarchical Monte Carlo radiosity). Run a scene, then probe, render, export or view its result."};
+  record_command_line(argc, argv);
+  app.set_version_flag("--version", std::string("hmcrad ") + kVersion + " (source revision " + source_revision() + ")");
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 2 bad input (scene, flag, file), 75 stopped at a checkpoint (resume it).\n"
              "Run 'hmcrad COMMAND --help' for each command's options.");
@@ -34,6 +47,7 @@ int main(int argc, char** argv) {
   cli::add_probe(app, action);
   cli::add_render(app, action);
   cli::add_export(app, action);
+  cli::add_view(app, action);
   cli::add_error(app, action);
   cli::add_reference(app, action, &argc, &argv);
   try {

@@ -1,5 +1,6 @@
 #include "hmcrad/io/h5.hpp"
 
+#include <optional>
 #include <stdexcept>
 #include <type_traits>
 
@@ -23,11 +24,30 @@ template <class T> hid_t native_type() {
   else static_assert(sizeof(T) == 0, "unsupported HDF5 element type");
 }
 
-Handle string_type(std::size_t size) {
+// Strings are written variable-length UTF-8 (h5py reads them as str); fixed-length strings of format
+// version 1 files are still read, so that such a file is refused with its version, not an HDF5 error.
+Handle string_type() {
   Handle t(H5Tcopy(H5T_C_S1), H5Tclose);
-  H5Tset_size(t.id(), size == 0 ? 1 : size);
-  H5Tset_strpad(t.id(), H5T_STR_NULLPAD);
+  H5Tset_size(t.id(), H5T_VARIABLE);
+  H5Tset_cset(t.id(), H5T_CSET_UTF8);
   return t;
+}
+
+// Reads a scalar string of either kind through `read(memory_type, buffer)`; nothing if the read fails.
+template <class Read> std::optional<std::string> read_any_string(hid_t stored_type, Read read) {
+  if (H5Tis_variable_str(stored_type) > 0) {
+    Handle mem = string_type();
+    char* p = nullptr;
+    if (read(mem.id(), &p) < 0) return std::nullopt;
+    std::string out = p ? p : "";
+    H5free_memory(p);
+    return out;
+  }
+  const std::size_t size = H5Tget_size(stored_type);
+  std::string out(size, '\0');
+  if (read(stored_type, out.data()) < 0) return std::nullopt;
+  out.resize(out.find('\0') == std::string::npos ? size : out.find('\0'));
+  return out;
 }
 
 }  // namespace
@@ -79,23 +99,36 @@ std::vector<T> Group::read(const std::string& name, std::size_t* columns) const 
 }
 
 void Group::write_string(const std::string& name, const std::string& text) const {
-  Handle type = string_type(text.size());
+  Handle type = string_type();
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   Handle set(H5Dcreate2(id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
-  if (set.id() < 0 || H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, text.c_str()) < 0)
+  const char* p = text.c_str();
+  if (set.id() < 0 || H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p) < 0)
     fail("cannot write string '" + name + "'");
+}
+
+void Group::write_strings(const std::string& name, const std::vector<std::string>& texts) const {
+  Handle type = string_type();
+  const hsize_t dims[1] = {texts.size()};
+  Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose);
+  Handle set(H5Dcreate2(id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+  std::vector<const char*> p;
+  for (const std::string& t : texts) p.push_back(t.c_str());
+  if (set.id() < 0 || (!p.empty() && H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) < 0))
+    fail("cannot write strings '" + name + "'");
 }
 
 std::string Group::read_string(const std::string& name) const {
   if (!exists(name)) fail("missing dataset '" + name + "'");
   Handle set(H5Dopen2(id(), name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (set.id() < 0) fail("cannot open string '" + name + "'");
   Handle type(H5Dget_type(set.id()), H5Tclose);
-  const std::size_t size = H5Tget_size(type.id());
-  std::string out(size, '\0');
-  if (set.id() < 0 || H5Dread(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
-    fail("cannot read string '" + name + "'");
-  out.resize(out.find('\0') == std::string::npos ? size : out.find('\0'));
-  return out;
+  if (H5Tget_class(type.id()) != H5T_STRING) fail("dataset '" + name + "' is not a string");
+  const auto out = read_any_string(type.id(), [&](hid_t mem, void* buf) {
+    return H5Dread(set.id(), mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
+  });
+  if (!out) fail("cannot read string '" + name + "'");
+  return *out;
 }
 
 namespace {
@@ -114,8 +147,19 @@ Handle open_attr(const Group& g, const std::string& name) {
 }  // namespace
 
 void Group::set_attr(const std::string& name, const std::string& value) const {
-  Handle type = string_type(value.size());
-  write_attr(*this, name, type.id(), value.c_str());
+  Handle type = string_type();
+  const char* p = value.c_str();
+  write_attr(*this, name, type.id(), &p);
+}
+
+void Group::set_units(const std::string& dataset, const std::string& units) const {
+  Handle set(H5Dopen2(id(), dataset.c_str(), H5P_DEFAULT), H5Dclose);
+  if (set.id() < 0) fail("cannot open dataset '" + dataset + "'");
+  Handle type = string_type();
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle a(H5Acreate2(set.id(), "units", type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  const char* p = units.c_str();
+  if (a.id() < 0 || H5Awrite(a.id(), type.id(), &p) < 0) fail("cannot write the units of '" + dataset + "'");
 }
 void Group::set_attr(const std::string& name, std::int64_t value) const {
   write_attr(*this, name, H5T_NATIVE_INT64, &value);
@@ -128,11 +172,9 @@ std::string Group::attr_string(const std::string& name) const {
   Handle a = open_attr(*this, name);
   Handle type(H5Aget_type(a.id()), H5Tclose);
   if (H5Tget_class(type.id()) != H5T_STRING) fail("attribute '" + name + "' is not a string");
-  const std::size_t size = H5Tget_size(type.id());
-  std::string out(size, '\0');
-  if (H5Aread(a.id(), type.id(), out.data()) < 0) fail("cannot read attribute '" + name + "'");
-  out.resize(out.find('\0') == std::string::npos ? size : out.find('\0'));
-  return out;
+  const auto out = read_any_string(type.id(), [&](hid_t mem, void* buf) { return H5Aread(a.id(), mem, buf); });
+  if (!out) fail("cannot read attribute '" + name + "'");
+  return *out;
 }
 std::int64_t Group::attr_int(const std::string& name) const {
   Handle a = open_attr(*this, name);

@@ -19,37 +19,77 @@ namespace hmcrad {
 
 // ---- display mapping ------------------------------------------------------------------------------
 
-DisplayMapping DisplayMapping::automatic(const std::vector<Rgb>& values) {
+std::optional<ToneCurve> parse_tone_curve(const std::string& name) {
+  for (ToneCurve c : {ToneCurve::aces, ToneCurve::reinhard, ToneCurve::clip})
+    if (name == tone_curve_name(c)) return c;
+  return std::nullopt;
+}
+
+const char* tone_curve_name(ToneCurve curve) {
+  switch (curve) {
+    case ToneCurve::aces: return "aces";
+    case ToneCurve::reinhard: return "reinhard";
+    default: return "clip";
+  }
+}
+
+double tone(ToneCurve curve, double x) {
+  if (!(x > 0)) return 0;  // also NaN
+  switch (curve) {
+    case ToneCurve::aces: return std::min(1.0, x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14));
+    case ToneCurve::reinhard: return x / (1 + x);
+    default: return std::min(x, 1.0);
+  }
+}
+
+double tone_inverse(ToneCurve curve, double y) {
+  if (curve == ToneCurve::clip) return y;
+  if (curve == ToneCurve::reinhard) return y / (1 - y);
+  // ACES: y (x (2.43 x + 0.59) + 0.14) = x (2.51 x + 0.03), a quadratic in x; its positive root.
+  const double a = 2.43 * y - 2.51, b = 0.59 * y - 0.03, c = 0.14 * y;
+  return (-b - std::sqrt(b * b - 4 * a * c)) / (2 * a);
+}
+
+DisplayMapping DisplayMapping::automatic(const std::vector<Rgb>& values, ToneCurve curve) {
   std::vector<double> lum;
   lum.reserve(values.size());
   for (const Rgb& v : values) {
     const double l = luminance(v);
     if (std::isfinite(l)) lum.push_back(std::max(0.0, l));
   }
-  if (lum.empty()) return DisplayMapping(1);
+  if (lum.empty()) return DisplayMapping(1, curve);
+  if (curve != ToneCurve::clip) {
+    // The photographic key (Reinhard et al. 2002): the log-average luminance of what is lit exposed
+    // to middle grey, 0.18; the tone curve's shoulder then holds the highlights.
+    double sum = 0;
+    std::size_t n = 0;
+    for (double l : lum)
+      if (l > 0) sum += std::log(l), ++n;
+    return DisplayMapping(n ? 0.18 / std::exp(sum / double(n)) : 1.0, curve);
+  }
   auto p99 = lum.begin() + static_cast<std::ptrdiff_t>(0.99 * double(lum.size() - 1));
   std::nth_element(lum.begin(), p99, lum.end());
   double reference = *p99;
   // A mostly black picture (a few lit pixels): expose for the brightest instead.
   if (!(reference > 0)) reference = *std::max_element(lum.begin(), lum.end());
-  return DisplayMapping(reference > 0 ? 0.9 / reference : 1.0);
+  return DisplayMapping(reference > 0 ? 0.9 / reference : 1.0, curve);
 }
 
-DisplayMapping DisplayMapping::stops(double stops) { return DisplayMapping(std::exp2(stops)); }
+DisplayMapping DisplayMapping::stops(double stops, ToneCurve curve) { return DisplayMapping(std::exp2(stops), curve); }
 
-DisplayMapping DisplayMapping::choose(const std::optional<double>& stops, const std::vector<Rgb>& values) {
-  return stops ? DisplayMapping::stops(*stops) : automatic(values);
+DisplayMapping DisplayMapping::choose(const std::optional<double>& stops, const std::vector<Rgb>& values,
+                                      ToneCurve curve) {
+  return stops ? DisplayMapping::stops(*stops, curve) : automatic(values, curve);
 }
 
 double srgb_transfer(double linear) {
   return linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1.0 / 2.4) - 0.055;
 }
 
+double DisplayMapping::display(double linear) const { return tone(curve_, linear * scale_); }
+
 std::uint8_t DisplayMapping::encode(double linear) const {
-  double v = linear * scale_;
-  if (!(v > 0)) return 0;  // also NaN
-  v = std::min(v, 1.0);
-  return static_cast<std::uint8_t>(std::lround(255.0 * srgb_transfer(v)));
+  return static_cast<std::uint8_t>(std::lround(255.0 * srgb_transfer(display(linear))));
 }
 
 Image8 to_display(const Image& image, const DisplayMapping& mapping) {

@@ -42,7 +42,8 @@ void add_constant(SurfaceMesh& mesh, const Patch& patch, const PatchTriangulatio
 
 }  // namespace
 
-SurfaceMesh surface_mesh(const Solution& solution, bool interpolate, const std::optional<double>& exposure_stops) {
+SurfaceMesh surface_mesh(const Solution& solution, bool interpolate, const std::optional<double>& exposure_stops,
+                         ToneCurve curve) {
   SurfaceMesh mesh;
   const Scene& scene = solution.scene();
   for (int p = 0; p < int(scene.patches.size()); ++p) {
@@ -55,8 +56,11 @@ SurfaceMesh surface_mesh(const Solution& solution, bool interpolate, const std::
   std::vector<Rgb> radiance;
   radiance.reserve(mesh.radiosity.size());
   for (const Rgb& b : mesh.radiosity) radiance.push_back(b / kPi);
-  const DisplayMapping mapping = DisplayMapping::choose(exposure_stops, radiance);
-  for (const Rgb& l : radiance) mesh.colour.push_back(mapping.encode(l));
+  const DisplayMapping mapping = DisplayMapping::choose(exposure_stops, radiance, curve);
+  for (const Rgb& l : radiance) {
+    mesh.colour.push_back(mapping.encode(l));
+    mesh.display.push_back({mapping.display(l[0]), mapping.display(l[1]), mapping.display(l[2])});
+  }
   return mesh;
 }
 

@@ -1,11 +1,15 @@
 #include "hmcrad/io/results.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/io/h5.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad {
@@ -14,6 +18,19 @@ Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons,
   if (photons <= node.start_photon) return {};
   const double area = scene.patches[node.patch].shape.area() * node.area_fraction();
   return node.weight * (watts_per_weight / (double(photons - node.start_photon) * area));
+}
+
+Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
+  if (photons <= node.start_photon + 1) return {};
+  const double n = double(photons - node.start_photon);
+  const double scale = watts_per_weight / (scene.patches[node.patch].shape.area() * node.area_fraction());
+  Rgb out;
+  for (int c = 0; c < kChannels; ++c) {
+    const double mean = node.weight[c] / n;  // per photon
+    const double var = std::max(0.0, node.weight_sq[c] / n - mean * mean) * n / (n - 1);
+    out[c] = scale * std::sqrt(var / n);
+  }
+  return out;
 }
 
 namespace {
@@ -100,6 +117,76 @@ Forest read_forest(const h5::Group& g) {
   }
 }
 
+std::vector<double> vec3_column(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(v.size() * 3);
+  for (const Vec3& p : v) out.insert(out.end(), {p.x, p.y, p.z});
+  return out;
+}
+
+// A shape's frame: origin, edge_u, edge_v (m), kind.
+struct Frames {
+  std::vector<Vec3> origin, edge_u, edge_v;
+  std::vector<std::uint8_t> kind;
+  std::vector<double> area;
+  std::vector<std::string> name;
+  void add(const std::string& n, const Shape& s) {
+    name.push_back(n);
+    origin.push_back(s.origin);
+    edge_u.push_back(s.edge_u);
+    edge_v.push_back(s.edge_v);
+    kind.push_back(std::uint8_t(s.kind));
+    area.push_back(s.area());
+  }
+  void write(const h5::Group& g) const {
+    g.write_strings("name", name);
+    g.write("kind", kind);
+    g.set_attr("kind_values", std::string("0 parallelogram (s, t in [0, 1]), 1 triangle (s, t >= 0, s + t <= 1)"));
+    for (auto [key, v] : {std::pair{"origin", &origin}, {"edge_u", &edge_u}, {"edge_v", &edge_v}}) {
+      g.write(key, vec3_column(*v), 3);
+      g.set_units(key, "m");
+    }
+    g.write("area", area);
+    g.set_units("area", "m^2");
+  }
+};
+
+// Per surface, in the order node and leaf `patch` indices refer to: what a reader needs to place
+// results in the world without the scene reader.
+void write_patches(const h5::Group& g, const Scene& scene) {
+  Frames f;
+  std::vector<double> rho;
+  for (const Patch& p : scene.patches) {
+    f.add(p.name, p.shape);
+    rho.insert(rho.end(), p.reflectance.c.begin(), p.reflectance.c.end());
+  }
+  f.write(g);
+  g.write("reflectance", rho, kChannels);
+  g.set_units("reflectance", "1");
+}
+
+void write_lights(const h5::Group& g, const Scene& scene) {
+  Frames f;
+  std::vector<double> power;
+  for (const Light& l : scene.lights) {
+    f.add(l.name, l.shape);
+    power.insert(power.end(), l.power.c.begin(), l.power.c.end());
+  }
+  f.write(g);
+  g.write("power", power, kChannels);
+  g.set_units("power", "W");
+}
+
+// A leaf's corners in the world, counter-clockwise seen from the front (as (s, t) runs). Four rows per
+// leaf; a triangular leaf is to leave the fourth NaN.
+void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
+  const double s0 = n.s0(), t0 = n.t0(), s1 = s0 + n.size(), t1 = t0 + n.size();
+  for (auto [s, t] : {std::pair{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}) {
+    const Vec3 p = shape.point(s, t);
+    out.insert(out.end(), {p.x, p.y, p.z});
+  }
+}
+
 void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
   std::vector<Node> leaves;
   std::vector<std::int32_t> ids;
@@ -116,12 +203,23 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   std::vector<double> bounds;
   for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
   g.write("bounds", bounds, 4);
+  g.set_units("bounds", "1");
+  std::vector<double> corners;
+  for (const Node& n : leaves) append_corners(corners, n, scene.patches[n.patch].shape);
+  g.write("corners", corners, 3);  // (4 L, 3): leaf i's corners are rows 4i .. 4i+3
+  g.set_units("corners", "m");
   g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
   g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
+  g.set_units("weight", "1");
+  auto stderr_of = [&](const Node& n) {
+    return node_irradiance_stderr(n, scene, state.photons_done, meta.watts_per_weight);
+  };
+  auto rho = [&](const Node& n) { return scene.patches[n.patch].reflectance; };
   g.write("irradiance", rgb_column(leaves, irradiance), kChannels);
-  g.write("radiosity",
-          rgb_column(leaves, [&](const Node& n) { return scene.patches[n.patch].reflectance * irradiance(n); }),
-          kChannels);
+  g.write("irradiance_stderr", rgb_column(leaves, stderr_of), kChannels);
+  g.write("radiosity", rgb_column(leaves, [&](const Node& n) { return rho(n) * irradiance(n); }), kChannels);
+  g.write("radiosity_stderr", rgb_column(leaves, [&](const Node& n) { return rho(n) * stderr_of(n); }), kChannels);
+  for (const char* name : {"irradiance", "irradiance_stderr", "radiosity", "radiosity_stderr"}) g.set_units(name, "W/m^2");
 }
 
 void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
@@ -137,6 +235,7 @@ void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
   g.write("splits", col([](const EpochRecord& r) { return r.splits; }));
   g.write("error", col([](const EpochRecord& r) { return r.error; }));
   g.write("error_interpolated", col([](const EpochRecord& r) { return r.error_interpolated; }));
+  for (const char* name : {"error", "error_interpolated"}) g.set_units(name, "1");
 }
 
 std::vector<EpochRecord> read_history(const h5::Group& root) {
@@ -197,6 +296,8 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
 
+  write_patches(f.create_group("patches"), scene);
+  write_lights(f.create_group("lights"), scene);
   write_forest(f.create_group("forest"), state.forest);
   write_leaves(f.create_group("leaves"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
@@ -219,6 +320,10 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   // What legitimately differs between equivalent runs: rank count, timings, program version.
   const h5::Group pv = f.create_group("provenance");
   pv.set_attr("program_version", std::string(kVersion));
+  pv.set_attr("source_revision", source_revision());
+  pv.set_attr("time_utc", utc_timestamp());
+  pv.set_attr("command_line", recorded_command_line());
+  pv.write_strings("hosts", meta.hosts);
   pv.set_attr("ranks", std::int64_t(meta.ranks));
   pv.set_attr("seconds", state.seconds);
   pv.set_attr("reduce_seconds", state.reduce_seconds);
@@ -229,6 +334,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   std::vector<double> seconds;
   for (const auto& r : state.history) seconds.push_back(r.seconds);
   pv.write("epoch_seconds", seconds);
+  pv.set_units("epoch_seconds", "s");
 }
 
 }  // namespace

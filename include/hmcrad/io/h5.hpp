@@ -1,6 +1,6 @@
 #pragma once
 // A thin RAII layer over the HDF5 C API: files, groups, 1-D/2-D datasets of numbers, string datasets
-// and scalar attributes. Everything hmcrad stores goes through here; errors become std::runtime_error
+// (variable-length UTF-8) and scalar attributes. Everything hmcrad stores goes through here; errors become std::runtime_error
 // naming the file and the object.
 #include <hdf5.h>
 
@@ -40,7 +40,8 @@ class Group {
 
   template <class T> void write(const std::string& name, const std::vector<T>& data, std::size_t columns = 1) const;
   template <class T> std::vector<T> read(const std::string& name, std::size_t* columns = nullptr) const;
-  void write_string(const std::string& name, const std::string& text) const;
+  void write_string(const std::string& name, const std::string& text) const;  // variable-length UTF-8
+  void write_strings(const std::string& name, const std::vector<std::string>& texts) const;
   std::string read_string(const std::string& name) const;
 
   void set_attr(const std::string& name, const std::string& value) const;
@@ -50,6 +51,8 @@ class Group {
   std::int64_t attr_int(const std::string& name) const;
   double attr_double(const std::string& name) const;
   bool has_attr(const std::string& name) const;
+  // The `units` attribute of one of this group's datasets ("W/m^2", "m", "1" for dimensionless).
+  void set_units(const std::string& dataset, const std::string& units) const;
 
   hid_t id() const { return h_.id(); }
   const std::string& path() const { return path_; }

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "hmcrad/io/image.hpp"
 #include "hmcrad/solution.hpp"
 
 namespace hmcrad {
@@ -24,12 +25,15 @@ namespace hmcrad {
 struct SurfaceMesh {
   std::vector<Vec3> positions;
   std::vector<Rgb> radiosity;
-  std::vector<std::array<std::uint8_t, 3>> colour;
+  std::vector<std::array<std::uint8_t, 3>> colour;  // sRGB-encoded display colour
+  std::vector<Rgb> display;                         // the same before the sRGB encoding, in [0, 1]
   std::vector<std::array<std::uint32_t, 3>> faces;
 };
 
-// `exposure_stops`: as render's --exposure; empty = automatic over the vertices' radiance.
-SurfaceMesh surface_mesh(const Solution& solution, bool interpolate, const std::optional<double>& exposure_stops);
+// `exposure_stops`: as render's --exposure; empty = automatic over the vertices' radiance. `curve`: as
+// render's --tone.
+SurfaceMesh surface_mesh(const Solution& solution, bool interpolate, const std::optional<double>& exposure_stops,
+                         ToneCurve curve = ToneCurve::clip);
 
 // Writes binary_little_endian (or ASCII) through a temporary file and a rename. Throws
 // std::runtime_error naming the file.

@@ -3,6 +3,7 @@
 // only by the root, to a temporary name that is renamed into place, so a crash never leaves half a file.
 // Layout and every dataset are documented in docs/results-format.md.
 #include <string>
+#include <vector>
 
 #include "hmcrad/run_state.hpp"
 #include "hmcrad/scene.hpp"
@@ -11,7 +12,7 @@ namespace hmcrad {
 
 inline constexpr const char* kResultFileType = "hmcrad-result";
 inline constexpr const char* kCheckpointFileType = "hmcrad-checkpoint";
-inline constexpr std::int64_t kFormatVersion = 1;
+inline constexpr std::int64_t kFormatVersion = 2;  // docs/results-format.md, "Versions"
 
 // What identifies a run besides its state (checked on resume).
 struct RunMeta {
@@ -20,6 +21,7 @@ struct RunMeta {
   double watts_per_weight = 1;
   int ranks = 1;
   double reference_noise = -1;  // a reference's own relative RMS noise (hmcrad reference), -1 otherwise
+  std::vector<std::string> hosts;  // every rank's host name, in rank order (provenance only)
 };
 
 // Writes `path` atomically (path + ".tmp", then rename). Throws std::runtime_error on failure.
@@ -40,5 +42,8 @@ RunFile read_run_file(const std::string& path);
 
 // Per-node irradiance (W/m^2 per channel) over the photons the node has seen; radiosity = rho * E.
 Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
+// Its standard error, from the weight^2 tallies: each photon's contribution to the node is taken as the
+// weight of its one hit there (a photon hitting the same node twice is rare and counts as two photons).
+Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
 
 }  // namespace hmcrad

@@ -1,13 +1,19 @@
 """The study's analyses of run files: tidy history rows, summaries over seeds, the forest analyses behind
 "Stability where methods fail", reference discretisation and the peer table."""
 import math
-import tomllib
 
 import h5py
 import numpy as np
 
-# World point of the sphere's caustic on scene1's floor.
+from ..result import Result
+
+# scene1's places of interest, in world coordinates (docs/scenes.md); where they fall on a patch is read
+# from each run file's /patches. The caustic: where the line from the light's centre through the
+# sphere's centre meets the floor. Dark regions: the ceiling just above the light (which shades it) and
+# the sealed floor under the box.
 CAUSTIC_WORLD = (3.84, 0.0, 3.54)
+DARK_REGIONS = [("ceiling_above_light", "ceiling", (2.0, 4.0, 2.0), (3.0, 4.0, 3.0)),
+                ("floor_under_box", "floor", (1.0, 0.0, 1.0), (2.0, 0.0, 2.0))]
 
 
 def reference_noise(path):
@@ -64,7 +70,12 @@ def cell(summary, scene, crit, ph):
 
 
 class Forest:
+    """A run file's forest and leaves for the stability analyses; scene facts (patch names and frames)
+    come from the file's /patches through hmcrad.Result."""
+
     def __init__(self, path):
+        self.result = Result(path)
+        self.names = self.result.patches.name
         with h5py.File(path, "r") as f:
             g = f["forest"]
             for k in ["parent", "first_child", "patch", "depth", "role", "ix", "iy", "start_photon", "hits"]:
@@ -74,7 +85,6 @@ class Forest:
             self.leaf_patch, self.leaf_depth = lv["patch"][()], lv["depth"][()]
             self.leaf_bounds, self.leaf_hits = lv["bounds"][()], lv["hits"][()].astype(np.int64)
             self.photons = int(f["run"].attrs["photons_done"])
-            self.scene_text = f["scene/text"][()].decode() if isinstance(f["scene/text"][()], bytes) else str(f["scene/text"][()])
         self.index = {(int(p), int(d), int(x), int(y)): i for i, (p, d, x, y, r) in
                       enumerate(zip(self.patch, self.depth, self.ix, self.iy, self.role)) if r != 2}
 
@@ -93,22 +103,14 @@ class Forest:
             return None
         return int(self.start_photon[c])
 
-    def region_leaves(self, patch, s0, s1, t0, t1):
+    def region_leaves(self, patch, lo, hi):
+        """Leaves of `patch` lying inside the world box [lo, hi] (on the patch's plane)."""
+        _, st = self.result.locate([lo, hi], patches=[patch])
+        (s0, t0), (s1, t1) = np.minimum(st[0], st[1]), np.maximum(st[0], st[1])
         b = self.leaf_bounds
         eps = 1e-9  # leaves lying inside the region
         sel = (self.leaf_patch == patch) & (b[:, 0] >= s0 - eps) & (b[:, 2] <= s1 + eps) & (b[:, 1] >= t0 - eps) & (b[:, 3] <= t1 + eps)
         return sel
-
-
-def patch_names(scene_text):
-    """Patch names in hmcrad's order: [[patch]] entries, then each [[box]]'s faces (5 minus omitted)."""
-    scene = tomllib.loads(scene_text)
-    names = [p["name"] for p in scene.get("patch", [])]
-    for b in scene.get("box", []):
-        for face in ["bottom", "top", "x-", "x+", "z-", "z+"]:
-            if face not in b.get("omit", []):
-                names.append(f"{b['name']}.{face}")
-    return names
 
 
 def reference_levels(ref_path):
@@ -178,8 +180,12 @@ def ref_children_fn(levels, D):
     return fn
 
 
-def open_floor_children_fn(n=8):
-    light = [(-0.5, 2, -0.5), (0.5, 2, -0.5), (0.5, 2, 0.5), (-0.5, 2, 0.5)]
+def open_floor_children_fn(result, n=8):
+    """True children values on open-floor's floor from the closed form (the light's form factor), with the
+    floor's frame and the light's corners read from the run file."""
+    L = result.lights
+    light = [L.origin[0], L.origin[0] + L.edge_u[0], L.origin[0] + L.edge_u[0] + L.edge_v[0], L.origin[0] + L.edge_v[0]]
+    floor = result.patches.index("floor")
     u = (np.arange(n) + 0.5) / n
 
     def fn(p, d, ix, iy):
@@ -189,7 +195,7 @@ def open_floor_children_fn(n=8):
             s0 = (2 * ix + (c & 1)) * h
             t0 = (2 * iy + (c >> 1)) * h
             S, T = np.meshgrid(s0 + u * h, t0 + u * h)
-            pts = np.stack([-2 + 4 * T.ravel(), np.zeros(S.size), -2 + 4 * S.ravel()], axis=1)
+            pts = result.patches.point(floor, S.ravel(), T.ravel())
             vals.append([lambert_irradiance_factor(pts, light).mean()] * 3)
         return np.array(vals)
     return fn
@@ -219,22 +225,7 @@ def reference_discretisation(scene, path, levels, D, noise_D):
     """Relative RMS difference between the reference's block means at depth d and d+1 (nested L2 projections
     of the same photons, so ||B - P_d B||^2 = ||B - P_{d+1} B||^2 + diff^2), corrected for the noise part
     n_{d+1}^2 - n_d^2 with n_d = n_D 2^(d - D) (white noise per cell)."""
-    with h5py.File(path, "r") as f:
-        text = f["scene/text"][()]
-    text = text.decode() if isinstance(text, bytes) else str(text)
-    scene_t = tomllib.loads(text)
-    areas = []
-    for pd in scene_t.get("patch", []):
-        areas.append(np.linalg.norm(np.cross(pd["edge_u"], pd["edge_v"])))
-    for b in scene_t.get("box", []):
-        lo, hi = np.array(b["min"], float), np.array(b["max"], float)
-        e = hi - lo
-        faces = {"top": e[0] * e[2], "bottom": e[0] * e[2], "x-": e[1] * e[2], "x+": e[1] * e[2],
-                 "z-": e[0] * e[1], "z+": e[0] * e[1]}
-        for face in ["bottom", "top", "x-", "x+", "z-", "z+"]:
-            if face not in b.get("omit", []):
-                areas.append(faces[face])
-    areas = np.array(areas)
+    areas = Result(path).patches.area
     total = areas.sum()
     ref_mean = sum(areas[p] * levels[p][0][0, 0] for p in levels) / total  # (3,)
     rows = []
@@ -258,7 +249,7 @@ def stability(jobs, refs):
         if j.kind not in ("study", "open"):
             continue
         fo = Forest(j.out)
-        names = patch_names(fo.scene_text)
+        names = fo.names
         r = dict(scene=j.scene, criterion=j.label, seed=j.seed, photons=fo.photons,
                  leaves=int(len(fo.leaf_patch)))
         if "floor" in names:
@@ -267,16 +258,15 @@ def stability(jobs, refs):
         if "ceiling" in names:
             r["ceiling_leaves"] = int(np.sum(fo.leaf_patch == names.index("ceiling")))
         if j.scene == "scene1":
-            floor, ceiling = names.index("floor"), names.index("ceiling")
-            s, t = CAUSTIC_WORLD[2] / 5, CAUSTIC_WORLD[0] / 5  # floor: s = z/5, t = x/5
+            floor = names.index("floor")
+            _, st = fo.result.locate([CAUSTIC_WORLD], patches=[floor])
+            s, t = st[0]
             for d in range(3, 9):
                 v = fo.resolved_at(floor, s, t, d)
                 r[f"caustic_d{d}_photons"] = v if v is not None else -1
-            # dark regions: the ceiling just above the light (x, z in [2, 3]: s, t in [0.4, 0.6]) and the
-            # sealed floor under the box (x, z in [1, 2]: s, t in [0.2, 0.4])
-            for name, p, box in [("ceiling_above_light", ceiling, (0.4, 0.6, 0.4, 0.6)),
-                                 ("floor_under_box", floor, (0.2, 0.4, 0.2, 0.4))]:
-                sel = fo.region_leaves(p, *box)
+            for name, patch, lo, hi in DARK_REGIONS:
+                p = names.index(patch)
+                sel = fo.region_leaves(p, lo, hi)
                 h = fo.leaf_hits[sel]
                 r[f"{name}_leaves"] = int(sel.sum())
                 r[f"{name}_hits_max"] = int(h.max()) if h.size else 0
@@ -285,7 +275,7 @@ def stability(jobs, refs):
                 r[f"{name}_below4800"] = int(np.sum(h < 4800))
                 r[f"{name}_depth_max"] = int(fo.leaf_depth[sel].max()) if h.size else 0
         if j.scene == "open-floor":
-            u, tot = useless_splits(fo, open_floor_children_fn(), 30)
+            u, tot = useless_splits(fo, open_floor_children_fn(fo.result), 30)
         else:
             key = refs[j.scene]
             if key not in levels_cache:

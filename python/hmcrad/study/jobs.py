@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional
 
+from ..result import FORMAT_VERSION, file_format_version
 from .log import log
 
 # What a job is for: the study proper (scene1/scene2 criteria), the a-priori grids, open-floor against
@@ -119,6 +120,11 @@ def make_references(cfg: dict, hmcrad: str, scenes: Path, cache: Path) -> dict[s
         if not isinstance(spec, dict):
             continue
         path = Path(cache) / f"{scene}-d{spec['depth']}-n{spec['photons']}.h5"
+        version = file_format_version(path)
+        if path.exists() and version != FORMAT_VERSION:
+            kept = path.with_suffix(f".v{version}.h5")
+            log(f"{path} has format version {version}: kept as {kept}, making it again")
+            path.rename(kept)
         if not path.exists():
             log(f"making reference {path} (mpirun -np {ranks})")
             env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",

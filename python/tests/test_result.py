@@ -1,0 +1,113 @@
+"""hmcrad.Result against files the program writes: the facts it reads must agree with the scene and
+with each other, so that a wrong order, frame or unit in the writer or the reader fails here."""
+import datetime
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+import hmcrad
+from conftest import hmcrad_binary, run_scene
+
+
+def test_patches_are_the_scene_surfaces_in_order(scene1_result):
+    r = hmcrad.Result(scene1_result)
+    P = r.patches
+    assert P.name[:2] == ["floor", "ceiling"]
+    assert "occluder.top" in P.name and "occluder.bottom" not in P.name  # the box's omitted face
+    assert P.area[P.index("floor")] == pytest.approx(25.0)
+    assert P.area[P.index("occluder.top")] == pytest.approx(1.0)
+    assert P.reflectance[P.index("ceiling")] == pytest.approx([0.8, 0.7, 0.2])
+    # the front of every room surface faces the room's centre, of the occluder's faces away from the box
+    room, box = np.array([2.5, 2.0, 2.5]), np.array([1.5, 0.75, 1.5])
+    for i, name in enumerate(P.name):
+        mid = P.point(i, 0.5, 0.5)
+        towards = box - mid if name.startswith("occluder") else room - mid
+        assert (np.dot(P.normal()[i], towards) > 0) != name.startswith("occluder"), name
+    assert r.units["patches/area"] == "m^2" and r.units["leaves/irradiance"] == "W/m^2"
+
+
+def test_leaf_corners_tile_each_patch(scene1_result):
+    r = hmcrad.Result(scene1_result)
+    lv = r.leaves
+    c = lv.corners
+    area = 0.5 * (np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
+                  + np.linalg.norm(np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]), axis=1))
+    per_patch = np.bincount(lv.patch, weights=area, minlength=len(r.patches))
+    assert per_patch == pytest.approx(r.patches.area, rel=1e-9)
+    # corners are the patch frame at the leaf's (s, t) bounds
+    i = int(np.argmax(lv.depth))
+    p = lv.patch[i]
+    s0, t0, s1, t1 = lv.bounds[i]
+    assert c[i, 2] == pytest.approx(r.patches.point(p, s1, t1))
+    assert c[i, 0] == pytest.approx(r.patches.point(p, s0, t0))
+
+
+def test_probe_finds_the_leaf_a_point_lies_in(scene1_result):
+    r = hmcrad.Result(scene1_result)
+    lv = r.leaves
+    pick = np.arange(0, len(lv), max(1, len(lv) // 50))
+    pr = r.probe(lv.centre[pick])
+    assert (pr.leaf == pick).all()
+    assert pr.irradiance == pytest.approx(lv.irradiance[pick])
+    off = r.probe([[2.5, 2.0, 2.5]])  # the room's centre: on no surface
+    assert off.patch[0] == -1 and np.isnan(off.irradiance).all()
+
+
+def test_mesh_covers_the_surfaces_with_leaf_values(scene1_result):
+    r = hmcrad.Result(scene1_result)
+    m = r.mesh()
+    assert len(m.triangles) == 2 * len(r.leaves)
+    v = m.vertices[m.triangles]
+    area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+    assert area.sum() == pytest.approx(r.patches.area.sum())
+    assert m.radiosity[m.triangles[:, 0]] == pytest.approx(r.leaves.radiosity[m.leaf])
+    # counter-clockwise seen from the front: the triangle normal is the patch's
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    assert (np.einsum("ij,ij->i", n, r.patches.normal()[m.patch]) > 0).all()
+
+
+def test_provenance_and_history(scene1_result):
+    r = hmcrad.Result(scene1_result)
+    pv = r.provenance
+    assert "run" in pv["command_line"] and str(scene1_result) in pv["command_line"]
+    datetime.datetime.strptime(pv["time_utc"], "%Y-%m-%dT%H:%M:%SZ")
+    assert len(pv["hosts"]) == pv["ranks"] == 1 and pv["hosts"][0]
+    assert pv["source_revision"]
+    assert r.history["photons"][-1] == r.photons == 20000
+    assert len(r.history["seconds"]) == len(r.history["photons"])
+    with h5py.File(scene1_result) as f:  # variable-length UTF-8: h5py gives str, not bytes
+        assert isinstance(f.attrs["filetype"], str) and isinstance(f["run"].attrs["method"], str)
+
+
+def test_standard_error_matches_the_spread_between_seeds(tmp_path):
+    """Two independent runs on a fixed grid: (E1 - E2) / sqrt(se1^2 + se2^2) over leaves is standard
+    normal if the standard errors are right. Over n leaves the sample std of n standard normals has a
+    std of about 1 / sqrt(2 n) (0.03 for the ~500 leaves used): [0.85, 1.15] is a 5-sigma band, while
+    errors off by sqrt(2) (a missing or doubled variance term) land at 0.71 or 1.41."""
+    a, b = (hmcrad.Result(run_scene(tmp_path / f"s{s}.h5", "scene1", "--method", "uniform", "--grid-depth", "3",
+                                    "--photons", "100000", "--seed", str(s))) for s in (1, 2))
+    assert (a.leaves.node == b.leaves.node).all()
+    ok = (a.leaves.hits > 100) & (b.leaves.hits > 100)
+    assert ok.sum() > 300
+    z = (a.leaves.irradiance - b.leaves.irradiance)[ok] / np.hypot(a.leaves.irradiance_stderr, b.leaves.irradiance_stderr)[ok]
+    assert 0.85 < z.std() < 1.15
+    assert a.leaves.radiosity_stderr == pytest.approx(a.leaves.irradiance_stderr * a.patches.reflectance[a.leaves.patch])
+
+
+def test_other_versions_are_refused_clearly(tmp_path):
+    old = tmp_path / "old.h5"
+    with h5py.File(old, "w") as f:
+        f.attrs["filetype"] = np.bytes_("hmcrad-result")
+        f.attrs["format_version"] = np.int64(1)
+    with pytest.raises(hmcrad.FormatError, match=r"old\.h5: format version 1; this package reads version 2"):
+        hmcrad.Result(old)
+    other = tmp_path / "other.h5"
+    h5py.File(other, "w").close()
+    with pytest.raises(hmcrad.FormatError, match="not an hmcrad result"):
+        hmcrad.Result(other)
+    # and the program refuses it too, with exit code 2 and the file's name
+    p = subprocess.run([hmcrad_binary(), "render", str(old), "-o", str(tmp_path / "x.exr")], capture_output=True,
+                       text=True)
+    assert p.returncode == 2 and "old.h5" in p.stderr and "version 1" in p.stderr
