@@ -53,6 +53,6 @@ set(CPACK_GENERATOR DEB)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS
-    "libembree3-3, libopenmpi3, openmpi-bin, libhdf5-103-1, libopenexr-3-1-30, libimath-3-1-29, libpng16-16, libtomlplusplus3, python3-numpy, python3-h5py")
+    "libembree3-3, libopenmpi3, openmpi-bin, libhdf5-103-1, libopenexr-3-1-30, libimath-3-1-29, libpng16-16, libtomlplusplus3, libassimp5, libssl3, python3-numpy, python3-h5py")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 include(CPack)
