@@ -68,8 +68,9 @@
   constant.material.polygonOffsetFactor = 1;
   constant.material.polygonOffsetUnits = 1;
 
-  // Glass spheres: the view-independent solution has nothing for them; a faint see-through ball.
-  for (let i = 0; i < D.spheres.radii.length; i++) {
+  // Glass spheres: the view-independent solution has nothing for them (render refracts the room
+  // through them); a faint see-through ball, left out with spheres=0.
+  for (let i = 0; i < (params.get('spheres') === '0' ? 0 : D.spheres.radii.length); i++) {
     const s = new THREE.Mesh(new THREE.SphereGeometry(D.spheres.radii[i], 64, 32),
       new THREE.MeshBasicMaterial({ color: 0xffffff, transparent: true, opacity: 0.08, depthWrite: false }));
     s.position.fromArray(D.spheres.centres, 3 * i);

@@ -39,17 +39,35 @@ print(f"{np.abs(a - b).mean():.3f}")
 EOF2
 }
 check "screenshot from the scene camera" shot scene "mode=constant"
-d=$(diff_png "$WORK/scene.png" "$WORK/render.png")
-echo "  mean |page - render| = $d (8-bit levels)"
-# Bound: both draw the same leaves with the same exposure, tone curve and sRGB encoding; they differ in
-# the glass sphere (render refracts the room through it, the page shows a faint ball: about 2% of the
-# image at up to ~100 levels), in anti-aliasing along edges (render: 4 stratified samples, the page:
-# the rasteriser's), and by 1-level rounding. Measured about 2 here; a wrong camera, exposure or curve
-# gives 15 or more.
-check "the page matches the render: mean difference $d < 6" $PY -c "import sys; sys.exit(0 if $d < 6 else 1)"
+check "the same without the glass sphere" shot nosphere "mode=constant&spheres=0"
+# The glass sphere is the view-dependent part: render refracts the room through it, the page draws a
+# faint ball. Its pixels (where the page with and without it differ, widened by 2 pixels for edge
+# anti-aliasing) are left out of the comparison; everywhere else both show the same leaves with the
+# same exposure, tone curve and sRGB encoding and differ by anti-aliasing along leaf and object edges
+# (render: 4 stratified samples per pixel; the page: the rasteriser's) and 1-level rounding: measured
+# 0.1 to 0.3 levels here, where a wrong camera, exposure or tone curve gives 10 or more. Bound: 1.5.
+compare=$($PY - "$WORK/scene.png" "$WORK/render.png" "$WORK/nosphere.png" <<'EOF2'
+import sys
+import matplotlib.image as im
+import numpy as np
+page, render, nosphere = (np.asarray(im.imread(p))[..., :3].astype(float) * 255 for p in sys.argv[1:])
+assert page.shape == render.shape == (512, 640, 3), (page.shape, render.shape)
+glass = np.abs(page - nosphere).max(axis=2) > 0
+for _ in range(2):  # widen by one pixel each way
+    g = glass.copy()
+    g[1:] |= glass[:-1]; g[:-1] |= glass[1:]; g[:, 1:] |= glass[:, :-1]; g[:, :-1] |= glass[:, 1:]
+    glass = g
+d = np.abs(page - render).mean(axis=2)
+print(f"{d[~glass].mean():.3f} {d.mean():.3f} {glass.mean():.3f}")
+EOF2
+)
+read -r outside whole glass <<<"$compare"
+echo "  mean |page - render| = $outside levels outside the glass sphere ($glass of the image), $whole over the whole image"
+check "the page matches the render outside the glass sphere: $outside < 1.5" $PY -c "import sys; sys.exit(0 if $outside < 1.5 else 1)"
+check "the sphere is a small part of the picture ($glass < 0.25)" $PY -c "import sys; sys.exit(0 if 0 < $glass < 0.25 else 1)"
 dark=$(diff_png "$WORK/scene.png" "$WORK/scene.png")
-check "(the comparison can fail: the picture against a copy of itself is $dark, against the render $d)" \
-  $PY -c "import sys; sys.exit(0 if $dark == 0 and $d > 0 else 1)"
+check "(the comparison can fail: the picture against a copy of itself is $dark, against the render $whole)" \
+  $PY -c "import sys; sys.exit(0 if $dark == 0 and $whole > 0 else 1)"
 
 for control in "interpolated:mode=interpolated" "exposure:exposure=2" "orbit:orbit=40,10" "walk:walk=1,0.5,0" "edges:mode=edges"; do
   name=${control%%:*}
