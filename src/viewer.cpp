@@ -61,7 +61,8 @@ std::string camera_object(const Camera& c) {
                  {"height", std::to_string(c.height)}});
 }
 
-// Every current leaf as a quad (corners counter-clockwise from the front), with what picking shows.
+// Every current leaf as a quad (corners counter-clockwise from the front; a triangle repeats its last
+// corner, so its second half is empty), with what picking shows.
 std::string leaves_object(const Solution& solution) {
   const RunFile& f = solution.file();
   const Scene& scene = solution.scene();
@@ -69,8 +70,9 @@ std::string leaves_object(const Solution& solution) {
   for (NodeId id : f.state.forest.current_nodes()) {
     const Node& n = f.state.forest.node(id);
     const Patch& p = scene.patches[n.patch];
-    const double s0 = n.s0(), t0 = n.t0(), s1 = s0 + n.size(), t1 = t0 + n.size();
-    for (auto [s, t] : {std::pair{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}) corners.add(p.shape.point(s, t));
+    std::vector<Vec3> c = leaf_corners(n, p.shape);
+    if (c.size() == 3) c.push_back(c.back());
+    for (const Vec3& v : c) corners.add(v);
     const Rgb e = node_irradiance(n, scene, f.state.photons_done, f.meta.watts_per_weight);
     radiance.add(p.reflectance * e / kPi);
     irradiance.add(e);

@@ -21,6 +21,19 @@ Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons,
   return node.weight * (watts_per_weight / (double(photons - node.start_photon) * area));
 }
 
+std::vector<Vec3> leaf_corners(const Node& n, const Shape& shape) {
+  const double s0 = n.s0(), t0 = n.t0(), s1 = s0 + n.size(), t1 = t0 + n.size();
+  std::vector<std::pair<double, double>> st;
+  switch (n.cell) {
+    case Cell::square: st = {{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}; break;
+    case Cell::triangle: st = {{s0, t0}, {s1, t0}, {s0, t1}}; break;
+    case Cell::triangle_flipped: st = {{s1, t1}, {s0, t1}, {s1, t0}}; break;
+  }
+  std::vector<Vec3> out;
+  for (auto [s, t] : st) out.push_back(shape.point(s, t));
+  return out;
+}
+
 Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
   if (photons <= node.start_photon + 1) return {};
   const double n = double(photons - node.start_photon);
@@ -62,6 +75,7 @@ void write_forest(const h5::Group& g, const Forest& forest) {
   g.write("patch", column<std::int32_t>(nodes, [](const Node& n) { return n.patch; }));
   g.write("depth", column<std::uint8_t>(nodes, [](const Node& n) { return n.depth; }));
   g.write("role", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.role); }));
+  g.write("cell", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.cell); }));
   g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
   g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
   g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
@@ -78,6 +92,8 @@ Forest read_forest(const h5::Group& g) {
   const auto patch = g.read<std::int32_t>("patch");
   const auto depth = g.read<std::uint8_t>("depth");
   const auto role = g.read<std::uint8_t>("role");
+  // Files from before triangle elements have no cell column: every node is a square.
+  const auto cell = g.exists("cell") ? g.read<std::uint8_t>("cell") : std::vector<std::uint8_t>(parent.size(), 0);
   const auto ix = g.read<std::uint32_t>("ix");
   const auto iy = g.read<std::uint32_t>("iy");
   const auto start = g.read<std::uint64_t>("start_photon");
@@ -87,7 +103,7 @@ Forest read_forest(const h5::Group& g) {
   const auto base = g.read<std::uint64_t>("preview_base");
   const auto stage = g.read<std::uint32_t>("next_stage");
   const std::size_t n = parent.size();
-  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), ix.size(), iy.size(),
+  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), cell.size(), ix.size(), iy.size(),
                            start.size(), hits.size(), base.size(), stage.size(), weight.size() / 3,
                            weight_sq.size() / 3})
     if (size != n) g.fail("forest arrays have different lengths");
@@ -100,6 +116,8 @@ Forest read_forest(const h5::Group& g) {
     d.depth = depth[i];
     if (role[i] > 2) g.fail("forest has an unknown node role");
     d.role = Role(role[i]);
+    if (cell[i] > 2) g.fail("forest has an unknown node cell");
+    d.cell = Cell(cell[i]);
     d.ix = ix[i];
     d.iy = iy[i];
     d.start_photon = start[i];
@@ -178,13 +196,27 @@ void write_lights(const h5::Group& g, const Scene& scene) {
   g.set_units("power", "W");
 }
 
-// A leaf's corners in the world, counter-clockwise seen from the front (as (s, t) runs). Four rows per
-// leaf; a triangular leaf is to leave the fourth NaN.
+// Four rows per leaf; a triangular leaf leaves the fourth NaN.
 void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
-  const double s0 = n.s0(), t0 = n.t0(), s1 = s0 + n.size(), t1 = t0 + n.size();
-  for (auto [s, t] : {std::pair{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}) {
-    const Vec3 p = shape.point(s, t);
-    out.insert(out.end(), {p.x, p.y, p.z});
+  const std::vector<Vec3> corners = leaf_corners(n, shape);
+  for (const Vec3& p : corners) out.insert(out.end(), {p.x, p.y, p.z});
+  if (corners.size() == 3) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    out.insert(out.end(), {nan, nan, nan});
+  }
+}
+
+// One tree per patch, each root the patch's shape: a file edited by hand (or a scene text that does not
+// match its forest) is refused rather than read as if triangles were squares.
+void check_forest_shapes(const std::string& path, const Scene& scene, const Forest& forest) {
+  if (std::size_t(forest.patch_count()) != scene.patches.size())
+    throw InputError(path + ": the forest has " + std::to_string(forest.patch_count()) + " trees but the scene has " +
+                     std::to_string(scene.patches.size()) + " patches");
+  for (int p = 0; p < forest.patch_count(); ++p) {
+    const bool triangle = forest.node(forest.root(p)).is_triangle();
+    if (triangle != scene.patches[std::size_t(p)].shape.is_triangle())
+      throw InputError(path + ": the tree of patch '" + scene.patches[std::size_t(p)].name + "' is a " +
+                       (triangle ? "triangle" : "square") + " but the patch is not");
   }
 }
 
@@ -209,6 +241,9 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   for (const Node& n : leaves) append_corners(corners, n, scene.patches[n.patch].shape);
   g.write("corners", corners, 3);  // (4 L, 3): leaf i's corners are rows 4i .. 4i+3
   g.set_units("corners", "m");
+  // The leaf's shape within its bounds (docs/results-format.md): 0 the square, 1 the triangle with corners
+  // (s0,t0) (s1,t0) (s0,t1), 2 the triangle with corners (s1,t1) (s0,t1) (s1,t0).
+  g.write("cell", column<std::uint8_t>(leaves, [](const Node& n) { return std::uint8_t(n.cell); }));
   g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
   g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
   g.set_units("weight", "1");
@@ -430,6 +465,7 @@ RunFile read_run_file(const std::string& path) {
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
     st.forest = read_forest(f.open_group("forest"));
+    check_forest_shapes(path, out.scene, st.forest);
     st.history = read_history(f);
     st.stats.data = f.open_group("stats").read<std::uint64_t>("exact");
     if (st.stats.data.size() != ExactStats().data.size()) throw InputError(path + ": stats have the wrong length");

@@ -42,6 +42,9 @@ RunFile read_run_file(const std::string& path);
 
 // Per-node irradiance (W/m^2 per channel) over the photons the node has seen; radiosity = rho * E.
 Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
+// A node's corners in the world, counter-clockwise seen from the patch's front: four for a square cell,
+// three for a triangle (its cell, docs/results-format.md).
+std::vector<Vec3> leaf_corners(const Node& node, const Shape& shape);
 // Its standard error, from the weight^2 tallies: each photon's contribution to the node is taken as the
 // weight of its one hit there (a photon hitting the same node twice is rare and counts as two photons).
 Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
