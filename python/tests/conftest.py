@@ -28,3 +28,9 @@ def run_scene(out: Path, scene: str = "scene1", *args: str) -> Path:
 def scene1_result(tmp_path_factory) -> Path:
     """scene1, 2 x 10^4 photons, the default method."""
     return run_scene(tmp_path_factory.mktemp("r") / "scene1.h5", "scene1", "--photons", "20000")
+
+
+@pytest.fixture(scope="session")
+def triangles_result(tmp_path_factory) -> Path:
+    """scene2 with triangle patches, 2 x 10^4 photons."""
+    return run_scene(tmp_path_factory.mktemp("t") / "tri.h5", "scene2-triangles", "--photons", "20000")

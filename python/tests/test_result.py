@@ -28,14 +28,40 @@ def test_patches_are_the_scene_surfaces_in_order(scene1_result):
     assert r.units["patches/area"] == "m^2" and r.units["leaves/irradiance"] == "W/m^2"
 
 
-def test_leaf_corners_tile_each_patch(scene1_result):
+def leaf_areas(lv):
+    c = lv.corners
+    second = np.nan_to_num(np.linalg.norm(np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]), axis=1))  # 0 for triangles
+    return 0.5 * (np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1) + second)
+
+
+@pytest.mark.parametrize("which", ["scene1_result", "triangles_result"])
+def test_leaves_tile_each_patch_and_the_mesh_covers_them(which, request):
+    r = hmcrad.Result(request.getfixturevalue(which))
+    lv = r.leaves
+    per_patch = np.bincount(lv.patch, weights=leaf_areas(lv), minlength=len(r.patches))
+    assert per_patch == pytest.approx(r.patches.area, rel=1e-9)
+    m = r.mesh()
+    assert len(m.triangles) == 2 * len(lv) - lv.is_triangle.sum()
+    v = m.vertices[m.triangles]
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    assert 0.5 * np.linalg.norm(n, axis=1).sum() == pytest.approx(r.patches.area.sum())
+    assert (np.einsum("ij,ij->i", n, r.patches.normal()[m.patch]) > 0).all()  # counter-clockwise from the front
+    pick = np.arange(0, len(lv), max(1, len(lv) // 50))
+    assert (r.probe(lv.centre[pick]).leaf == pick).all()
+
+
+def test_triangle_patches_are_marked(triangles_result):
+    r = hmcrad.Result(triangles_result)
+    tri = r.patches.kind == hmcrad.result.TRIANGLE
+    assert tri.any()
+    assert r.patches.area[tri] == pytest.approx(0.5 * np.linalg.norm(np.cross(r.patches.edge_u[tri], r.patches.edge_v[tri]), axis=1))
+    assert r.leaves.is_triangle[np.isin(r.leaves.patch, np.flatnonzero(tri))].all()
+
+
+def test_leaf_corners_are_the_patch_frame(scene1_result):
     r = hmcrad.Result(scene1_result)
     lv = r.leaves
     c = lv.corners
-    area = 0.5 * (np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
-                  + np.linalg.norm(np.cross(c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]), axis=1))
-    per_patch = np.bincount(lv.patch, weights=area, minlength=len(r.patches))
-    assert per_patch == pytest.approx(r.patches.area, rel=1e-9)
     # corners are the patch frame at the leaf's (s, t) bounds
     i = int(np.argmax(lv.depth))
     p = lv.patch[i]
