@@ -5,6 +5,15 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh release
+# The Python package of this checkout on Debian's python3 path (a .pth file naming python/), so that
+# `python3 -c "import hmcrad"` works; a hmcrad.pth that names another folder is left as it is.
+site=$(/usr/bin/python3 -c "import sysconfig; print(sysconfig.get_path('purelib'))")
+if [[ ! -e $site/hmcrad.pth ]]; then
+  mkdir -p "$site" && echo "$(pwd)/python" > "$site/hmcrad.pth"
+  echo "main: python3 imports hmcrad from $(pwd)/python ($site/hmcrad.pth)" >&2
+elif [[ $(cat "$site/hmcrad.pth") != "$(pwd)/python" ]]; then
+  echo "main: $site/hmcrad.pth names $(cat "$site/hmcrad.pth"), left as it is" >&2
+fi
 source scripts/mpi-env.sh
 mkdir -p results
 ranks=$(nproc)
