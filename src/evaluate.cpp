@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 
+#include "hmcrad/errors.hpp"
+
 namespace hmcrad {
 
 namespace {
@@ -89,6 +91,25 @@ Rgb closed_form_irradiance(const Light& light, const Vec3& point, const Vec3& no
 }  // namespace hmcrad
 
 namespace hmcrad {
+
+void require_closed_form_exact(const Scene& scene, const std::string& path) {
+  // Light reaches a surface only straight from the lights when no surface can see another: every
+  // patch in one plane, facing the same way, and no sphere to bend light back.
+  bool one_plane = !scene.patches.empty();
+  if (one_plane) {
+    const Vec3 n = scene.patches[0].shape.normal();
+    const double d = dot(n, scene.patches[0].shape.origin);
+    for (const Patch& p : scene.patches) {
+      const double size = length(p.shape.edge_u) + length(p.shape.edge_v);
+      one_plane = one_plane && dot(p.shape.normal(), n) > 1 - 1e-6 && std::abs(dot(n, p.shape.origin) - d) <= 1e-6 * size &&
+                  std::abs(dot(n, p.shape.point(1, 1)) - d) <= 1e-6 * size;
+    }
+  }
+  if (one_plane && scene.spheres.empty()) return;
+  throw InputError(path + ": --reference closed-form is exact only for direct light (every patch in one plane, no "
+                   "sphere, as in open-floor); this scene's surfaces light each other: make a reference with "
+                   "'hmcrad reference'");
+}
 
 RadiosityField closed_form_field(const Scene& scene) {
   return [&scene](int patch, double s, double t) {

@@ -1,12 +1,18 @@
 #include "hmcrad/run.hpp"
 
+#include <sched.h>
+
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include <cereal/archives/portable_binary.hpp>
 #include <cereal/types/vector.hpp>
@@ -19,7 +25,10 @@
 #include "hmcrad/provenance.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/run_state.hpp"
+#include "hmcrad/settings.hpp"
+#include "hmcrad/statistics.hpp"
 #include "hmcrad/tally.hpp"
+#include "hmcrad/trace_stats.hpp"
 #include "hmcrad/transport.hpp"
 
 namespace hmcrad {
@@ -29,11 +38,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_requested = 0;
 extern "C" void on_stop_signal(int) { g_stop_requested = 1; }
 
-void install_stop_handlers() {
-  std::signal(SIGTERM, on_stop_signal);
-  std::signal(SIGUSR1, on_stop_signal);
-}
-
 using Clock = std::chrono::steady_clock;
 
 // The root checks what only it can see (output paths); every rank learns the verdict.
@@ -41,6 +45,11 @@ std::string check_outputs(const RunOptions& o, const std::string& checkpoint) {
   namespace fs = std::filesystem;
   if (fs::exists(o.out) && !o.force)
     return o.out + ": a result already exists; pass --force to replace it or choose another --out";
+  // A checkpoint this run did not write is someone's work: continue it, or replace it knowingly.
+  std::error_code ec;
+  if (fs::exists(checkpoint) && !o.force && !(!o.resume.empty() && fs::equivalent(o.resume, checkpoint, ec)))
+    return checkpoint + ": a checkpoint of an earlier run exists; continue it with --resume " + checkpoint +
+           ", or pass --force to replace it";
   for (const std::string& path : {o.out, checkpoint}) {
     const std::string probe = path + ".tmp";
     std::ofstream f(probe);
@@ -56,6 +65,17 @@ bool agree_on_error(const Comm& comm, std::string error) {
   comm.broadcast(error);
   if (!error.empty() && comm.is_root()) std::fprintf(stderr, "hmcrad: %s\n", error.c_str());
   return !error.empty();
+}
+
+// Like agree_on_error, for errors any rank may see alone (reading a checkpoint on its own node):
+// each rank that failed says so, and every rank learns that one did.
+bool agree_on_any_error(const Comm& comm, const std::string& error) {
+  const bool failed = comm.any(!error.empty());
+  if (!error.empty()) {
+    if (comm.is_root()) std::fprintf(stderr, "hmcrad: %s\n", error.c_str());
+    else std::fprintf(stderr, "hmcrad: rank %d: %s\n", comm.rank(), error.c_str());
+  }
+  return failed;
 }
 
 std::string serialise_splits(const std::vector<NodeId>& splits) {
@@ -75,17 +95,28 @@ std::vector<NodeId> deserialise_splits(const std::string& bytes) {
   return splits;
 }
 
-// Refuses a checkpoint that is not a continuation of this run.
-std::string check_resume(const RunFile& ck, const Scene& scene, const std::string& method) {
+// A setting's value as it would be typed after its flag.
+std::string typed(const Setting& def, const SettingValue& v) {
+  if (const auto* t = std::get_if<std::string>(&v)) return *t;
+  return def.format(v);
+}
+
+// Refuses a checkpoint that is not a continuation of this run: another scene, or any setting that
+// affects the result (every one in the table of settings but `photons`) with another value.
+std::string check_resume(const RunFile& ck, const Scene& scene, const Criterion& criterion) {
   if (!ck.checkpoint) return ck.path + ": this is a finished result, not a checkpoint; nothing to resume";
   if (ck.scene.text != scene.text)
     return ck.path + ": checkpoint is from another scene (" + ck.scene.path + "); resume with that scene file";
-  if (ck.meta.method != method)
-    return ck.path + ": checkpoint is from method '" + ck.meta.method + "', not '" + method +
-           "'; resume with --method " + ck.meta.method;
-  if (ck.scene.settings.seed != scene.settings.seed)
-    return ck.path + ": checkpoint has seed " + std::to_string(ck.scene.settings.seed) + ", not " +
-           std::to_string(scene.settings.seed);
+  for (const Setting& def : settings()) {
+    if (!def.fixed_on_resume) continue;
+    const SettingValue was = def.get(ck.scene.settings), now = def.get(scene.settings);
+    if (was == now) continue;
+    return ck.path + ": the checkpoint was run with " + std::string(def.name) + " " + def.format(was) +
+           ", this run has " + def.format(now) + "; a resume must keep every setting that affects the result" +
+           (def.flag ? ": resume with " + def.flag_name() + " " + typed(def, was) : "");
+  }
+  if (ck.meta.criterion.stages != criterion.stages)
+    return ck.path + ": the checkpoint was run with another stage table (/run/stages); resume with the same stages";
   if (ck.state.photons_done > scene.settings.photons)
     return ck.path + ": checkpoint is past the requested --photons";
   return "";
@@ -115,6 +146,7 @@ struct Loop {
   std::unique_ptr<Solution> reference_solution;  // root only, with --reference
   std::unique_ptr<ReferenceSamples> reference;
   double measuring_seconds = 0;                   // spent measuring errors: not part of the run's time
+  bool wrote_checkpoint = false;                  // this run wrote checkpoint_path (or resumed from it)
 
   // Root: the error of the current state against the reference, recorded in the epoch's history.
   void measure(EpochRecord& record) {
@@ -125,50 +157,9 @@ struct Loop {
     measuring_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
   }
 
-  void trace_epoch(const Tracer& tracer, std::uint64_t first, std::uint64_t last, EpochTally& tally,
-                   ExactStats& stats) const {
-    const std::uint64_t n = last - first, p = std::uint64_t(comm.size()), r = std::uint64_t(comm.rank());
-    const std::uint64_t mine_first = first + n * r / p, mine_last = first + n * (r + 1) / p;
-    TallySink sink(state.forest, tally);
-    for (std::uint64_t i = mine_first; i < mine_last; ++i) {
-      TraceStats photon;
-      tracer.trace(i, sink, photon);
-      stats.add(photon);
-    }
-  }
-
-  // Reduce the epoch onto the root, decide there, broadcast and apply the splits everywhere.
-  std::uint64_t close_epoch(EpochTally& tally, ExactStats& stats, std::uint64_t photon_now) {
-    const auto t0 = Clock::now();
-    std::vector<std::uint64_t>& buffer = tally.data();
-    const std::size_t tally_size = buffer.size();
-    buffer.insert(buffer.end(), stats.data.begin(), stats.data.end());
-    comm.reduce_sum_to_root(buffer);
-    const auto t1 = Clock::now();
-    std::string bytes;
-    if (comm.is_root()) {
-      for (std::size_t i = 0; i < stats.data.size(); ++i) state.stats.data[i] += buffer[tally_size + i];
-      buffer.resize(tally_size);
-      tally.add_to(state.forest);
-      std::vector<NodeId> splits;
-      if (!uniform) splits = decide_splits(state.forest, criterion, photon_now, scene.settings.max_nodes, state.refine);
-      bytes = serialise_splits(splits);
-    }
-    const auto t2 = Clock::now();
-    comm.broadcast(bytes);
-    const std::vector<NodeId> splits = deserialise_splits(bytes);
-    for (NodeId id : splits) state.forest.split(id, photon_now);
-    const auto t3 = Clock::now();
-    state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
-    state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
-    state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
-    state.bytes_reduced += buffer.size() * sizeof(std::uint64_t);
-    state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
-    return splits.size();
-  }
-
   void load_reference(const std::string& path) {
     if (path == "closed-form") {
+      require_closed_form_exact(scene, scene.path);
       reference = std::make_unique<ReferenceSamples>(scene, closed_form_field(scene));
       return;
     }
@@ -177,8 +168,9 @@ struct Loop {
     reference = std::make_unique<ReferenceSamples>(scene, field_of(*reference_solution, false));
   }
 
-  void write_checkpoint() const {
+  void write_checkpoint() {
     if (comm.is_root()) write_run_file(checkpoint_path, true, scene, meta, state);
+    wrote_checkpoint = true;
   }
 
   int execute() {
@@ -193,6 +185,9 @@ struct Loop {
     auto last_checkpoint = start;
     std::uint64_t epochs_since_checkpoint = 0;
     EpochTally tally;
+    const int threads = options.threads > 0 ? options.threads : default_threads();
+    const SlowDown slow = test_slow_down(comm.rank());
+    std::uint64_t traced = 0;  // photons this rank traced
     progress.update(state.photons_done, state.forest.current_nodes().size());
     while (state.photons_done < total) {
       // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
@@ -201,8 +196,9 @@ struct Loop {
                                     : epoch_end(state.photons_done, total, scene.settings.epoch_photons);
       tally.reset(state.forest.size());
       ExactStats stats;
-      trace_epoch(tracer, state.photons_done, end, tally, stats);
-      const std::uint64_t splits = close_epoch(tally, stats, end);
+      traced += trace_epoch(comm, tracer, state.forest, {state.photons_done, end, threads, slow}, tally, stats);
+      const std::uint64_t splits =
+          close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion, scene.settings.max_nodes, end);
       state.photons_done = end;
       ++state.epochs_done;
       state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count() - measuring_seconds;
@@ -236,18 +232,23 @@ struct Loop {
       }
     }
     progress.finish(state.photons_done, state.forest.current_nodes().size());
-    if (comm.is_root()) finish();
+    const std::vector<std::uint64_t> per_rank = comm.gather(traced);
+    if (comm.is_root()) finish(per_rank, threads);
     return 0;
   }
 
-  void finish() const {
+  void finish(const std::vector<std::uint64_t>& per_rank, int threads) const {
     write_run_file(options.out, false, scene, meta, state);
     std::error_code ec;
-    std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
+    if (wrote_checkpoint) std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
     const TraceStats t = state.stats.totals();
     std::printf("hmcrad: wrote %s: %zu leaves, %zu nodes, %llu photons, %.2f s on %d rank(s)\n",
                 options.out.c_str(), state.forest.current_nodes().size(), state.forest.size(),
                 (unsigned long long)state.photons_done, state.seconds, comm.size());
+    // Which rank traced what depends on their speed (chunks are taken at run time); the result does not.
+    std::string shares;
+    for (std::uint64_t n : per_rank) shares += " " + std::to_string(n);
+    std::printf("hmcrad: photons traced this segment per rank (%d thread(s) each):%s\n", threads, shares.c_str());
     if (t.capped_photons)
       std::printf("hmcrad: %llu photons were ended by the path-length cap (max_path_length = %d)\n",
                   (unsigned long long)t.capped_photons, scene.settings.max_path_length);
@@ -263,7 +264,152 @@ struct Loop {
 
 }  // namespace
 
+int default_threads() {
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+SlowDown test_slow_down(int rank) {
+  const char* v = std::getenv("HMCRAD_TEST_SLOW_RANK");
+  SlowDown slow;
+  int r = -1;
+  if (v && std::sscanf(v, "%d:%lf", &r, &slow.microseconds_per_photon) == 2 && r == rank) return slow;
+  return {};
+}
+
+namespace {
+
+// Chunks small enough that the last ones even out the ranks' and threads' finishing times, large
+// enough that taking one (a one-sided atomic over MPI) is rare next to tracing it: about 16 per
+// worker in an epoch, between 64 and 4096 photons.
+std::uint64_t chunk_size(std::uint64_t photons, std::uint64_t workers) {
+  return std::clamp<std::uint64_t>(photons / (16 * workers), 64, 4096);
+}
+
+}  // namespace
+
+std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& forest, const EpochWork& work,
+                          EpochTally& tally, ExactStats& stats) {
+  const std::uint64_t photons = work.last - work.first;
+  const int threads = std::max(1, work.threads);
+  const std::uint64_t chunk = chunk_size(photons, std::uint64_t(comm.size()) * std::uint64_t(threads));
+  std::vector<EpochTally> tallies(std::size_t(threads - 1));
+  std::vector<ExactStats> thread_stats(std::size_t(threads - 1));
+  std::vector<std::uint64_t> traced(std::size_t(threads), 0);
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
+  const auto worker = [&](int t, EpochTally& my_tally, ExactStats& my_stats) {
+    try {
+      enable_ftz_daz();  // per thread, as Embree asks
+      TallySink sink(forest, my_tally);
+      for (;;) {
+        const std::uint64_t at = comm.fetch_add_counter(chunk);
+        if (at >= photons) break;
+        const std::uint64_t end = std::min(photons, at + chunk);
+        if (work.slow.microseconds_per_photon > 0)
+          std::this_thread::sleep_for(
+              std::chrono::duration<double, std::micro>(work.slow.microseconds_per_photon * double(end - at)));
+        for (std::uint64_t i = work.first + at; i < work.first + end; ++i) {
+          TraceStats photon;
+          tracer.trace(i, sink, photon);
+          my_stats.add(photon);
+        }
+        traced[std::size_t(t)] += end - at;
+      }
+    } catch (...) {
+      errors[std::size_t(t)] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    tallies[std::size_t(t - 1)].reset(tally.node_count());
+    pool.emplace_back(worker, t, std::ref(tallies[std::size_t(t - 1)]), std::ref(thread_stats[std::size_t(t - 1)]));
+  }
+  worker(0, tally, stats);
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+  // Exact integer sums: the order does not change them; thread order keeps it plain.
+  for (int t = 1; t < threads; ++t) {
+    tally.merge(tallies[std::size_t(t - 1)]);
+    stats.merge(thread_stats[std::size_t(t - 1)]);
+  }
+  std::uint64_t total = 0;
+  for (std::uint64_t n : traced) total += n;
+  return total;
+}
+
+namespace {
+
+// The exchange carries the rows an epoch touched as (id, fields) records gathered on the root when
+// that is less than the dense tally MPI_Reduce would carry: records of 8 x (1 + kFields) bytes for the
+// rows each rank touched, summed over ranks, against 8 x kFields bytes for every node. Small epochs
+// on large forests (early epochs; many patches) touch a fraction of the rows; late epochs of a
+// converged forest touch most of them and take the dense reduce (docs/performance.md).
+bool sparse_pays(std::uint64_t touched_over_ranks, std::size_t nodes) {
+  const std::uint64_t sparse = touched_over_ranks * (EpochTally::kFields + 1);
+  return sparse < std::uint64_t(nodes) * EpochTally::kFields && sparse < std::uint64_t(1) << 30;
+}
+
+}  // namespace
+
+std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
+                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now) {
+  const auto t0 = Clock::now();
+  std::vector<NodeId> touched = tally.touched();
+  std::vector<std::uint64_t> energy = stats.data;
+  comm.reduce_sum_to_root(energy);
+  const std::uint64_t touched_over_ranks = comm.sum(touched.size());
+  std::uint64_t bytes_in = energy.size() * sizeof(std::uint64_t);
+  if (comm.size() > 1 && sparse_pays(touched_over_ranks, tally.node_count())) {
+    const std::vector<std::uint64_t> records = comm.gather_all(tally.pack(touched));
+    if (comm.is_root()) {
+      // The root's own rows are in place; the others' (its own records come first) are added.
+      const std::size_t own = touched.size() * (EpochTally::kFields + 1);
+      tally.add_packed(std::vector<std::uint64_t>(records.begin() + std::ptrdiff_t(own), records.end()), touched);
+      std::sort(touched.begin(), touched.end());
+      touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+    }
+    bytes_in += touched_over_ranks * (EpochTally::kFields + 1) * sizeof(std::uint64_t);
+  } else if (comm.size() > 1) {
+    comm.reduce_sum_to_root(tally.data());
+    if (comm.is_root()) touched = tally.touched();
+    bytes_in += tally.data().size() * sizeof(std::uint64_t);
+  }
+  const auto t1 = Clock::now();
+  std::string bytes;
+  if (comm.is_root()) {
+    for (std::size_t i = 0; i < energy.size(); ++i) state.stats.data[i] += energy[i];
+    state.statistics.add(state.forest, tally, touched);
+    std::vector<NodeId> splits;
+    if (criterion)
+      splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine,
+                             touched_current(state.forest, touched));
+    bytes = serialise_splits(splits);
+    comm.reset_counter();  // every rank has stopped taking chunks (the reduce is done); none starts before the broadcast
+  }
+  const auto t2 = Clock::now();
+  comm.broadcast(bytes);
+  const std::vector<NodeId> splits = deserialise_splits(bytes);
+  for (NodeId id : splits) {
+    state.forest.split(id, photon_now);
+    if (comm.is_root()) state.statistics.after_split(state.forest, id);
+  }
+  const auto t3 = Clock::now();
+  state.reduce_seconds += std::chrono::duration<double>(t1 - t0).count();
+  state.decide_seconds += std::chrono::duration<double>(t2 - t1).count();
+  state.broadcast_seconds += std::chrono::duration<double>(t3 - t2).count();
+  state.bytes_reduced += bytes_in;
+  state.bytes_broadcast += bytes.size() + sizeof(std::uint64_t);
+  return splits.size();
+}
+
 void request_stop() { g_stop_requested = 1; }
+
+void install_stop_handlers() {
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGUSR1, on_stop_signal);
+}
 
 std::string default_checkpoint_path(const std::string& out) {
   std::filesystem::path p(out);
@@ -271,7 +417,7 @@ std::string default_checkpoint_path(const std::string& out) {
 }
 
 int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
-  install_stop_handlers();
+  install_stop_handlers();  // again, in case a caller did not: harmless
   Loop loop(scene, options, comm,
             options.checkpoint.empty() ? default_checkpoint_path(options.out) : options.checkpoint);
   const std::string method = scene.settings.method;
@@ -304,12 +450,15 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     std::string error;
     try {
       RunFile ck = read_run_file(options.resume);
-      error = check_resume(ck, scene, method);
+      if (comm.is_root()) error = check_resume(ck, scene, loop.criterion);
       loop.state = std::move(ck.state);
+      std::error_code ec;
+      loop.wrote_checkpoint = std::filesystem::equivalent(options.resume, loop.checkpoint_path, ec);
+      if (!comm.is_root()) loop.state.statistics = {};  // the root's alone
     } catch (const InputError& e) {
       error = e.what();
     }
-    if (agree_on_error(comm, comm.is_root() ? error : "")) return kExitInputError;
+    if (agree_on_any_error(comm, error)) return kExitInputError;
   } else {
     std::vector<Cell> roots;
     std::vector<double> areas;
@@ -320,8 +469,24 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
     loop.state.forest = loop.uniform ? Forest::uniform(roots, scene.settings.grid_depth)
                                      : Forest::adaptive(roots, scene.settings.max_depth,
                                                         start_depths(areas, scene.settings.min_depth));
+    if (comm.is_root()) loop.state.statistics.resize(loop.state.forest.size());
+    // The starting forest depends on every patch's start depth, so its size is checked once built.
+    if (loop.state.forest.size() > scene.settings.max_nodes &&
+        agree_on_error(comm, scene.path + ": the starting forest has " + std::to_string(loop.state.forest.size()) +
+                                 " nodes, more than max_nodes " + std::to_string(scene.settings.max_nodes) +
+                                 "; lower min_depth or raise max_nodes"))
+      return kExitInputError;
   }
-  return loop.execute();
+  // What fails now (a full disk, a write error on the root) is seen by one rank while the others wait
+  // in a collective: end them all, with this rank's message, rather than let the job hang.
+  try {
+    return loop.execute();
+  } catch (const std::exception& e) {
+    if (comm.size() == 1) throw;
+    std::fprintf(stderr, "hmcrad: error on rank %d: %s; ending every rank\n", comm.rank(), e.what());
+    std::fflush(stderr);
+    comm.abort(1);
+  }
 }
 
 }  // namespace hmcrad

@@ -66,17 +66,19 @@ std::string camera_object(const Camera& c) {
 std::string leaves_object(const Solution& solution) {
   const RunFile& f = solution.file();
   const Scene& scene = solution.scene();
+  const NodeStatistics& st = f.state.statistics;
   Numbers corners, radiance, irradiance, stderr_, patch;
   for (NodeId id : f.state.forest.current_nodes()) {
-    const Node& n = f.state.forest.node(id);
+    const Node n = f.state.forest.node(id);
     const Patch& p = scene.patches[n.patch];
     std::vector<Vec3> c = leaf_corners(n, p.shape);
     if (c.size() == 3) c.push_back(c.back());
     for (const Vec3& v : c) corners.add(v);
-    const Rgb e = node_irradiance(n, scene, f.state.photons_done, f.meta.watts_per_weight);
+    const Rgb& e = solution.node_irradiance()[id];
     radiance.add(p.reflectance * e / kPi);
     irradiance.add(e);
-    stderr_.add(node_irradiance_stderr(n, scene, f.state.photons_done, f.meta.watts_per_weight));
+    stderr_.add(node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, f.state.photons_done,
+                                       f.meta.watts_per_weight));
     patch.add(double(n.patch));
   }
   return object({{"corners", corners.str()}, {"radiance", radiance.str()}, {"irradiance", irradiance.str()},

@@ -39,6 +39,7 @@ int run_export(const ExportArgs& a) {
   if (format == Format::glb && a.ascii) throw InputError(path + ": --ascii is for PLY only");
   if (!a.force && std::filesystem::exists(path))
     throw InputError(path + ": a mesh already exists; pass --force to replace it");
+  require_writable(path);
   const Solution solution = Solution::load(a.result);
   const SurfaceMesh mesh = surface_mesh(solution, a.interpolate, a.exposure, *parse_tone_curve(a.tone));
   if (format == Format::ply)

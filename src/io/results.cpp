@@ -11,14 +11,16 @@
 #include "hmcrad/errors.hpp"
 #include "hmcrad/io/h5.hpp"
 #include "hmcrad/provenance.hpp"
+#include "hmcrad/settings.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad {
 
-Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
+Rgb node_irradiance(const Node& node, const Rgb& weight, const Scene& scene, std::uint64_t photons,
+                    double watts_per_weight) {
   if (photons <= node.start_photon) return {};
   const double area = scene.patches[node.patch].shape.area() * node.area_fraction();
-  return node.weight * (watts_per_weight / (double(photons - node.start_photon) * area));
+  return weight * (watts_per_weight / (double(photons - node.start_photon) * area));
 }
 
 std::vector<Vec3> leaf_corners(const Node& n, const Shape& shape) {
@@ -34,14 +36,15 @@ std::vector<Vec3> leaf_corners(const Node& n, const Shape& shape) {
   return out;
 }
 
-Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight) {
+Rgb node_irradiance_stderr(const Node& node, const Rgb& weight, const Rgb& weight_sq, const Scene& scene,
+                           std::uint64_t photons, double watts_per_weight) {
   if (photons <= node.start_photon + 1) return {};
   const double n = double(photons - node.start_photon);
   const double scale = watts_per_weight / (scene.patches[node.patch].shape.area() * node.area_fraction());
   Rgb out;
   for (int c = 0; c < kChannels; ++c) {
-    const double mean = node.weight[c] / n;  // per photon
-    const double var = std::max(0.0, node.weight_sq[c] / n - mean * mean) * n / (n - 1);
+    const double mean = weight[c] / n;  // per photon
+    const double var = std::max(0.0, weight_sq[c] / n - mean * mean) * n / (n - 1);
     out[c] = scale * std::sqrt(var / n);
   }
   return out;
@@ -56,18 +59,23 @@ template <class T, class F> std::vector<T> column(const std::vector<Node>& nodes
   return out;
 }
 
-template <class F> std::vector<double> rgb_column(const std::vector<Node>& nodes, F f) {
+std::vector<double> flatten(const std::vector<Rgb>& values) {
   std::vector<double> out;
-  out.reserve(nodes.size() * kChannels);
-  for (const Node& n : nodes) {
-    const Rgb v = f(n);
-    out.insert(out.end(), v.c.begin(), v.c.end());
-  }
+  out.reserve(values.size() * kChannels);
+  for (const Rgb& v : values) out.insert(out.end(), v.c.begin(), v.c.end());
   return out;
 }
 
-void write_forest(const h5::Group& g, const Forest& forest) {
-  const auto& nodes = forest.nodes();
+std::vector<Rgb> unflatten(const std::vector<double>& values) {
+  std::vector<Rgb> out(values.size() / kChannels);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    for (int c = 0; c < kChannels; ++c) out[i][c] = values[i * kChannels + c];
+  return out;
+}
+
+// The structure's arrays and the statistics' arrays side by side in one group, one row per node.
+void write_forest(const h5::Group& g, const Forest& forest, const NodeStatistics& st) {
+  const std::vector<Node> nodes = forest.nodes();
   g.set_attr("patch_count", std::int64_t(forest.patch_count()));
   g.set_attr("max_depth", std::int64_t(forest.max_depth()));
   g.write("parent", column<std::int32_t>(nodes, [](const Node& n) { return n.parent; }));
@@ -79,14 +87,14 @@ void write_forest(const h5::Group& g, const Forest& forest) {
   g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
   g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
   g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
-  g.write("hits", column<std::uint64_t>(nodes, [](const Node& n) { return n.hits; }));
-  g.write("weight", rgb_column(nodes, [](const Node& n) { return n.weight; }), kChannels);
-  g.write("weight_sq", rgb_column(nodes, [](const Node& n) { return n.weight_sq; }), kChannels);
-  g.write("preview_base", column<std::uint64_t>(nodes, [](const Node& n) { return n.preview_base; }));
-  g.write("next_stage", column<std::uint32_t>(nodes, [](const Node& n) { return n.next_stage; }));
+  g.write("hits", st.hits);
+  g.write("weight", flatten(st.weight), kChannels);
+  g.write("weight_sq", flatten(st.weight_sq), kChannels);
+  g.write("preview_base", st.preview_base);
+  g.write("next_stage", st.next_stage);
 }
 
-Forest read_forest(const h5::Group& g) {
+void read_forest(const h5::Group& g, Forest& forest, NodeStatistics& st) {
   const auto parent = g.read<std::int32_t>("parent");
   const auto first_child = g.read<std::int32_t>("first_child");
   const auto patch = g.read<std::int32_t>("patch");
@@ -97,40 +105,27 @@ Forest read_forest(const h5::Group& g) {
   const auto ix = g.read<std::uint32_t>("ix");
   const auto iy = g.read<std::uint32_t>("iy");
   const auto start = g.read<std::uint64_t>("start_photon");
-  const auto hits = g.read<std::uint64_t>("hits");
+  st.hits = g.read<std::uint64_t>("hits");
   const auto weight = g.read<double>("weight");
   const auto weight_sq = g.read<double>("weight_sq");
-  const auto base = g.read<std::uint64_t>("preview_base");
-  const auto stage = g.read<std::uint32_t>("next_stage");
+  st.preview_base = g.read<std::uint64_t>("preview_base");
+  st.next_stage = g.read<std::uint32_t>("next_stage");
   const std::size_t n = parent.size();
-  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), cell.size(), ix.size(), iy.size(),
-                           start.size(), hits.size(), base.size(), stage.size(), weight.size() / 3,
-                           weight_sq.size() / 3})
+  for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), cell.size(), ix.size(),
+                           iy.size(), start.size(), st.hits.size(), st.preview_base.size(), st.next_stage.size(),
+                           weight.size() / 3, weight_sq.size() / 3})
     if (size != n) g.fail("forest arrays have different lengths");
+  st.weight = unflatten(weight);
+  st.weight_sq = unflatten(weight_sq);
   std::vector<Node> nodes(n);
   for (std::size_t i = 0; i < n; ++i) {
-    Node& d = nodes[i];
-    d.parent = parent[i];
-    d.first_child = first_child[i];
-    d.patch = patch[i];
-    d.depth = depth[i];
     if (role[i] > 2) g.fail("forest has an unknown node role");
-    d.role = Role(role[i]);
     if (cell[i] > 2) g.fail("forest has an unknown node cell");
-    d.cell = Cell(cell[i]);
-    d.ix = ix[i];
-    d.iy = iy[i];
-    d.start_photon = start[i];
-    d.hits = hits[i];
-    for (int c = 0; c < kChannels; ++c) {
-      d.weight[c] = weight[i * 3 + c];
-      d.weight_sq[c] = weight_sq[i * 3 + c];
-    }
-    d.preview_base = base[i];
-    d.next_stage = stage[i];
+    nodes[i] = Node{parent[i], first_child[i], patch[i], depth[i], Role(role[i]), Cell(cell[i]), ix[i], iy[i], start[i]};
   }
   try {
-    return Forest::from_nodes(std::move(nodes), int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
+    forest = Forest::from_nodes(nodes, int(g.attr_int("patch_count")), int(g.attr_int("max_depth")));
+    st.check(forest);
   } catch (const std::exception& e) {
     g.fail(std::string("inconsistent forest: ") + e.what());
   }
@@ -221,15 +216,24 @@ void check_forest_shapes(const std::string& path, const Scene& scene, const Fore
 }
 
 void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
+  const NodeStatistics& st = state.statistics;
   std::vector<Node> leaves;
   std::vector<std::int32_t> ids;
+  std::vector<std::uint64_t> hits;
+  std::vector<Rgb> weight, irradiance, irradiance_stderr, radiosity, radiosity_stderr;
   for (NodeId id : state.forest.current_nodes()) {
-    leaves.push_back(state.forest.node(id));
+    const Node n = state.forest.node(id);
+    const Rgb& rho = scene.patches[n.patch].reflectance;
+    leaves.push_back(n);
     ids.push_back(id);
+    hits.push_back(st.hits[id]);
+    weight.push_back(st.weight[id]);
+    irradiance.push_back(node_irradiance(n, st.weight[id], scene, state.photons_done, meta.watts_per_weight));
+    irradiance_stderr.push_back(
+        node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, state.photons_done, meta.watts_per_weight));
+    radiosity.push_back(rho * irradiance.back());
+    radiosity_stderr.push_back(rho * irradiance_stderr.back());
   }
-  auto irradiance = [&](const Node& n) {
-    return node_irradiance(n, scene, state.photons_done, meta.watts_per_weight);
-  };
   g.write("node", ids);
   g.write("patch", column<std::int32_t>(leaves, [](const Node& n) { return n.patch; }));
   g.write("depth", column<std::uint8_t>(leaves, [](const Node& n) { return n.depth; }));
@@ -244,17 +248,13 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   // The leaf's shape within its bounds (docs/results-format.md): 0 the square, 1 the triangle with corners
   // (s0,t0) (s1,t0) (s0,t1), 2 the triangle with corners (s1,t1) (s0,t1) (s1,t0).
   g.write("cell", column<std::uint8_t>(leaves, [](const Node& n) { return std::uint8_t(n.cell); }));
-  g.write("hits", column<std::uint64_t>(leaves, [](const Node& n) { return n.hits; }));
-  g.write("weight", rgb_column(leaves, [](const Node& n) { return n.weight; }), kChannels);
+  g.write("hits", hits);
+  g.write("weight", flatten(weight), kChannels);
   g.set_units("weight", "1");
-  auto stderr_of = [&](const Node& n) {
-    return node_irradiance_stderr(n, scene, state.photons_done, meta.watts_per_weight);
-  };
-  auto rho = [&](const Node& n) { return scene.patches[n.patch].reflectance; };
-  g.write("irradiance", rgb_column(leaves, irradiance), kChannels);
-  g.write("irradiance_stderr", rgb_column(leaves, stderr_of), kChannels);
-  g.write("radiosity", rgb_column(leaves, [&](const Node& n) { return rho(n) * irradiance(n); }), kChannels);
-  g.write("radiosity_stderr", rgb_column(leaves, [&](const Node& n) { return rho(n) * stderr_of(n); }), kChannels);
+  g.write("irradiance", flatten(irradiance), kChannels);
+  g.write("irradiance_stderr", flatten(irradiance_stderr), kChannels);
+  g.write("radiosity", flatten(radiosity), kChannels);
+  g.write("radiosity_stderr", flatten(radiosity_stderr), kChannels);
   for (const char* name : {"irradiance", "irradiance_stderr", "radiosity", "radiosity_stderr"}) g.set_units(name, "W/m^2");
 }
 
@@ -300,6 +300,47 @@ void write_stages(const h5::Group& g, const std::vector<Stage>& stages) {
   g.write("stages", table, 2);
 }
 
+// Every scalar setting as a /run attribute of the same name (the stage table actually used is the
+// /run/stages dataset); booleans as int64 0/1.
+void write_settings(const h5::Group& run, const RunSettings& s) {
+  for (const Setting& def : settings()) {
+    const SettingValue v = def.get(s);
+    if (const auto* i = std::get_if<std::int64_t>(&v)) run.set_attr(std::string(def.name), *i);
+    else if (const auto* d = std::get_if<double>(&v)) run.set_attr(std::string(def.name), *d);
+    else if (const auto* b = std::get_if<bool>(&v)) run.set_attr(std::string(def.name), std::int64_t(*b));
+    else if (const auto* t = std::get_if<std::string>(&v)) run.set_attr(std::string(def.name), *t);
+  }
+}
+
+// Settings written after some files of this format were: their value in files without them.
+constexpr std::pair<const char*, std::int64_t> kAbsentMeans[] = {{"min_depth", 0}};
+
+// The settings the run used, each checked as the scene file's would be: a damaged file is refused,
+// never run with a value no user could have given.
+void read_settings(const h5::Group& run, RunSettings& s) {
+  for (const Setting& def : settings()) {
+    const std::string name(def.name);
+    SettingValue v = def.get(s);
+    if (!run.has_attr(name)) {
+      const auto legacy = std::find_if(std::begin(kAbsentMeans), std::end(kAbsentMeans),
+                                       [&](const auto& e) { return name == e.first; });
+      if (legacy != std::end(kAbsentMeans)) def.set(s, SettingValue(legacy->second));
+      else if (def.type != SettingType::stages) run.fail("missing attribute '" + name + "'");
+      continue;
+    }
+    switch (def.type) {
+      case SettingType::integer: v = run.attr_int(name); break;
+      case SettingType::real: v = run.attr_double(name); break;
+      case SettingType::boolean: v = run.attr_int(name) != 0; break;
+      case SettingType::choice:
+      case SettingType::text: v = run.attr_string(name); break;
+      case SettingType::stages: continue;
+    }
+    if (const std::string why = def.check(v); !why.empty()) run.fail("attribute '" + name + "' " + why);
+    def.set(s, v);
+  }
+}
+
 // The files the scene's meshes read, one "SHA256  PATH" line each (the format sha256sum -c checks).
 std::string mesh_manifest(const Scene& scene) {
   std::string out;
@@ -340,30 +381,17 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 
   const RunSettings& s = scene.settings;
   const h5::Group run = f.create_group("run");
-  run.set_attr("method", meta.method);
-  run.set_attr("seed", std::int64_t(s.seed));
-  run.set_attr("photons", std::int64_t(s.photons));
+  write_settings(run, s);
   run.set_attr("photons_done", std::int64_t(state.photons_done));
   run.set_attr("epochs_done", std::int64_t(state.epochs_done));
-  run.set_attr("epoch_photons", std::int64_t(s.epoch_photons));
-  run.set_attr("grid_depth", std::int64_t(s.grid_depth));
-  run.set_attr("max_depth", std::int64_t(s.max_depth));
-  run.set_attr("min_depth", std::int64_t(s.min_depth));
-  run.set_attr("max_nodes", std::int64_t(s.max_nodes));
-  run.set_attr("roulette", std::int64_t(s.roulette));
-  run.set_attr("roulette_weight", s.roulette_weight);
-  run.set_attr("absorption", std::string(s.absorption == Absorption::pattanaik ? "pattanaik" : "suppressed"));
-  run.set_attr("max_path_length", std::int64_t(s.max_path_length));
-  run.set_attr("confidence", s.confidence);
   run.set_attr("variance_k", meta.criterion.k);
-  run.set_attr("retest_after_last_stage", std::int64_t(meta.criterion.retest));
   run.set_attr("watts_per_weight", meta.watts_per_weight);
   run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
 
   write_patches(f.create_group("patches"), scene);
   write_lights(f.create_group("lights"), scene);
-  write_forest(f.create_group("forest"), state.forest);
+  write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
@@ -407,12 +435,17 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
                     const RunState& state) {
   const std::string tmp = path + ".tmp";
-  {
-    const h5::Group f = h5::create_file(tmp);
-    write_contents(f, checkpoint, scene, meta, state);
-    H5Fflush(f.id(), H5F_SCOPE_GLOBAL);
-  }
   std::error_code ec;
+  try {
+    h5::Group f = h5::create_file(tmp);
+    write_contents(f, checkpoint, scene, meta, state);
+    if (H5Fflush(f.id(), H5F_SCOPE_GLOBAL) < 0) f.fail("cannot flush the file to disk (is the disk full?)");
+    f.close();
+  } catch (const std::exception& e) {
+    // The file is closed here (end of the try block): remove the partial one; `path` is untouched.
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(std::string(e.what()) + "; " + path + " was not written (the previous one, if any, is intact)");
+  }
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
@@ -437,7 +470,7 @@ RunFile read_run_file(const std::string& path) {
     out.scene = parse_scene(sc.read_string("text"), sc.attr_string("path"));
     check_mesh_files(path, sc.exists("mesh_files") ? sc.read_string("mesh_files") : "", out.scene);
     const h5::Group run = f.open_group("run");
-    out.meta.method = run.attr_string("method");
+    out.meta.method = run.attr_string("method");  // as run: "uniform" or the criterion's name
     out.meta.watts_per_weight = run.attr_double("watts_per_weight");
     out.meta.reference_noise = run.has_attr("reference_noise") ? run.attr_double("reference_noise") : -1;
     out.meta.criterion.k = run.attr_double("variance_k");
@@ -446,25 +479,12 @@ RunFile read_run_file(const std::string& path) {
     const auto table = run.read<double>("stages", &cols);
     for (std::size_t i = 0; i + 1 < table.size(); i += 2) out.meta.criterion.stages.push_back({std::uint64_t(table[i]), table[i + 1]});
     out.meta.ranks = int(f.open_group("provenance").attr_int("ranks"));
-    RunSettings& s = out.scene.settings;
-    s.seed = std::uint64_t(run.attr_int("seed"));
-    s.photons = std::uint64_t(run.attr_int("photons"));
-    s.epoch_photons = std::uint64_t(run.attr_int("epoch_photons"));
-    s.grid_depth = int(run.attr_int("grid_depth"));
-    s.max_depth = int(run.attr_int("max_depth"));
-    s.min_depth = run.has_attr("min_depth") ? int(run.attr_int("min_depth")) : 0;
-    s.max_nodes = std::uint64_t(run.attr_int("max_nodes"));
-    s.roulette = run.attr_int("roulette") != 0;
-    s.roulette_weight = run.attr_double("roulette_weight");
-    s.absorption = run.attr_string("absorption") == "pattanaik" ? Absorption::pattanaik : Absorption::suppressed;
-    s.max_path_length = int(run.attr_int("max_path_length"));
-    s.confidence = run.attr_double("confidence");
-    s.method = out.meta.method;
+    read_settings(run, out.scene.settings);
 
     RunState& st = out.state;
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
-    st.forest = read_forest(f.open_group("forest"));
+    read_forest(f.open_group("forest"), st.forest, st.statistics);
     check_forest_shapes(path, out.scene, st.forest);
     st.history = read_history(f);
     st.stats.data = f.open_group("stats").read<std::uint64_t>("exact");

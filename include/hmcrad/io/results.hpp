@@ -40,13 +40,17 @@ struct RunFile {
 // Throws InputError("FILE: ...") on a missing, truncated, foreign or newer-format file.
 RunFile read_run_file(const std::string& path);
 
-// Per-node irradiance (W/m^2 per channel) over the photons the node has seen; radiosity = rho * E.
-Rgb node_irradiance(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
+// Per-node irradiance (W/m^2 per channel) from the node's summed weight over the photons it has seen;
+// radiosity = rho * E.
+Rgb node_irradiance(const Node& node, const Rgb& weight, const Scene& scene, std::uint64_t photons,
+                    double watts_per_weight);
+// Its standard error, from the node's summed weight and weight^2: each photon's contribution to the node
+// is taken as the weight of its one hit there (a photon hitting the same node twice is rare and counts
+// as two photons).
+Rgb node_irradiance_stderr(const Node& node, const Rgb& weight, const Rgb& weight_sq, const Scene& scene,
+                           std::uint64_t photons, double watts_per_weight);
 // A node's corners in the world, counter-clockwise seen from the patch's front: four for a square cell,
 // three for a triangle (its cell, docs/results-format.md).
 std::vector<Vec3> leaf_corners(const Node& node, const Shape& shape);
-// Its standard error, from the weight^2 tallies: each photon's contribution to the node is taken as the
-// weight of its one hit there (a photon hitting the same node twice is rare and counts as two photons).
-Rgb node_irradiance_stderr(const Node& node, const Scene& scene, std::uint64_t photons, double watts_per_weight);
 
 }  // namespace hmcrad
