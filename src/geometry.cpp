@@ -35,15 +35,24 @@ namespace {
 
 constexpr unsigned kInvalid = RTC_INVALID_GEOMETRY_ID;
 
-void embree_error(void* /*user*/, RTCError code, const char* message) {
+// Embree's own words for its last error on this thread (its error codes alone say little).
+thread_local std::string t_embree_message;
+
+void embree_error(void* /*user*/, RTCError /*code*/, const char* message) noexcept {
   // Embree calls this from C; it must not throw. Geometry checks rtcGetDeviceError after building.
-  (void)code;
-  (void)message;
+  try {
+    t_embree_message = message ? message : "";
+  } catch (...) {
+    t_embree_message.clear();
+  }
 }
 
 void check(RTCDevice device, const char* what) {
   const RTCError e = rtcGetDeviceError(device);
-  if (e != RTC_ERROR_NONE) throw std::runtime_error(std::string("Embree error ") + std::to_string(e) + " in " + what);
+  if (e == RTC_ERROR_NONE) return;
+  const std::string message = t_embree_message.empty() ? "" : ": " + t_embree_message;
+  t_embree_message.clear();
+  throw std::runtime_error("Embree error " + std::to_string(e) + " in " + what + message);
 }
 
 void sphere_bounds(const RTCBoundsFunctionArguments* args) {

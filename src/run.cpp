@@ -19,6 +19,7 @@
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/evaluate.hpp"
+#include "hmcrad/fault.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/progress.hpp"
@@ -357,6 +358,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   const auto t0 = Clock::now();
   std::vector<NodeId> touched = tally.touched();
   std::vector<std::uint64_t> energy = stats.data;
+  if (!comm.is_root()) fault_point("reduce");  // fault tests hold a rank here to kill it mid-reduce
   comm.reduce_sum_to_root(energy);
   const std::uint64_t touched_over_ranks = comm.sum(touched.size());
   std::uint64_t bytes_in = energy.size() * sizeof(std::uint64_t);

@@ -62,7 +62,8 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
   cmd->add_option("--resume", args->options.resume, "Continue from this checkpoint (any rank count)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--checkpoint", args->options.checkpoint, "Checkpoint file (default: OUT with .checkpoint.h5)");
-  cmd->add_option("--checkpoint-every", args->options.checkpoint_every_epochs, "Checkpoint every K epochs (0 = off)");
+  cmd->add_option("--checkpoint-every", args->options.checkpoint_every_epochs, "Checkpoint every K epochs (0 = off)")
+      ->check(at_least(0));
   cmd->add_option("--checkpoint-seconds", args->options.checkpoint_seconds, "Checkpoint every T seconds (0 = off)")
       ->check(at_least(0));
   cmd->add_option("--reference", args->options.reference,
