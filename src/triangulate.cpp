@@ -343,12 +343,8 @@ TriangleLocation PatchTriangulation::locate(double s, double t) const {
 Rgb PatchTriangulation::interpolate(double s, double t) const {
   const TriangleLocation at = locate(s, t);
   const auto& v = triangles_[at.triangle].v;
-  Rgb out;
-  for (int k = 0; k < 3; ++k) {
-    const TriVertex& x = vertices_[v[std::size_t(k)]];
-    out += (x.value + x.ds * (s - x.s) + x.dt * (t - x.t)) * at.bary[std::size_t(k)];
-  }
-  return out;
+  return vertices_[v[0]].value * at.bary[0] + vertices_[v[1]].value * at.bary[1] +
+         vertices_[v[2]].value * at.bary[2];
 }
 
 // ---- triangle patches ----------------------------------------------------------------------------

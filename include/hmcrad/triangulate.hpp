@@ -22,12 +22,13 @@
 // inverse-size blend where the fit is undetermined (docs/triangulation.md, "Triangle patches").
 //
 // Leaves may carry a linear fit (Leaf::fitted, a gradient about the centre: linear elements,
-// docs/criteria.md). Then every vertex carries a linear function, not only a value: a centre its leaf's
-// fit, a boundary vertex or a triangle corner the inverse-size blend of the fits of the leaves around
-// it (so a corner is valued by its neighbours' fits, not by a plane through their centres), and
-// interpolate() blends the three vertices' functions, each evaluated at the point, by the barycentric
-// weights. On a triangle edge only its two vertices weigh, so the surface stays continuous; a linear
-// field is reproduced exactly; with zero gradients this is the piecewise-linear interpolant above.
+// docs/criteria.md). Then the vertices' values come from the neighbouring fits: a centre carries its
+// leaf's fit there (its mean), a boundary vertex or a triangle corner the inverse-size blend of the fits
+// of the leaves around it, each evaluated at the vertex (so a corner is valued by its neighbours' fits,
+// not by a plane through their centres, and the boundary strip is no longer held at the outer leaves'
+// means). The surface is the same piecewise-linear interpolant of those values; a linear field is
+// reproduced exactly. (Blending the vertices' whole linear functions inside each triangle, a partition
+// of unity, measured worse on adaptive meshes: a big leaf's slope noise, carried far; docs/criteria.md.)
 #include <array>
 #include <cstdint>
 #include <span>
@@ -59,7 +60,7 @@ enum class VertexKind : std::uint8_t { leaf_centre = 0, boundary = 1, corner = 2
 struct TriVertex {
   double s = 0, t = 0;
   Rgb value;
-  Rgb ds, dt;  // the vertex's linear function about (s, t) (zero unless leaves are fitted)
+  Rgb ds, dt;  // the vertex's linear function about (s, t) (zero unless leaves are fitted); blends use it
   VertexKind kind = VertexKind::leaf_centre;
   // leaf_centre: the leaf it is the centre of. boundary: the deepest leaf having it as a corner (ties:
   // lowest index); its value is a blend of the one or two leaves cornering it (see boundary_value).

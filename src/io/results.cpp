@@ -90,6 +90,8 @@ void write_forest(const h5::Group& g, const Forest& forest, const NodeStatistics
   g.write("hits", st.hits);
   g.write("weight", flatten(st.weight), kChannels);
   g.write("weight_sq", flatten(st.weight_sq), kChannels);
+  g.write("moment1", flatten(st.moment1), kChannels);
+  g.write("moment2", flatten(st.moment2), kChannels);
   g.write("preview_base", st.preview_base);
   g.write("next_stage", st.next_stage);
 }
@@ -108,15 +110,19 @@ void read_forest(const h5::Group& g, Forest& forest, NodeStatistics& st) {
   st.hits = g.read<std::uint64_t>("hits");
   const auto weight = g.read<double>("weight");
   const auto weight_sq = g.read<double>("weight_sq");
+  const auto moment1 = g.read<double>("moment1");
+  const auto moment2 = g.read<double>("moment2");
   st.preview_base = g.read<std::uint64_t>("preview_base");
   st.next_stage = g.read<std::uint32_t>("next_stage");
   const std::size_t n = parent.size();
   for (std::size_t size : {first_child.size(), patch.size(), depth.size(), role.size(), cell.size(), ix.size(),
                            iy.size(), start.size(), st.hits.size(), st.preview_base.size(), st.next_stage.size(),
-                           weight.size() / 3, weight_sq.size() / 3})
+                           weight.size() / 3, weight_sq.size() / 3, moment1.size() / 3, moment2.size() / 3})
     if (size != n) g.fail("forest arrays have different lengths");
   st.weight = unflatten(weight);
   st.weight_sq = unflatten(weight_sq);
+  st.moment1 = unflatten(moment1);
+  st.moment2 = unflatten(moment2);
   std::vector<Node> nodes(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (role[i] > 2) g.fail("forest has an unknown node role");
