@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# Identical results for any rank count: -np 1, 2, 3, 4 write the same datasets for every method on
-# scene1 and scene2 (photon i draws from (seed, i), epochs are global, tallies are exact integers).
+# Identical results for any rank count: -np 1, 2, 3, 4 write the same datasets (the linear moments
+# among them) for every method on scene1 and scene2 (photon i draws from (seed, i), epochs are global, tallies are exact integers).
 # Also for any ranks x threads (1x2, 2x2), with one rank slowed down (the load balance gives it fewer
 # photons, the result stays), and with Embree's kernels for other CPU types (sse4.2, avx2).
 source "$(dirname "$0")/lib/common.bash"
 cd "$WORK"
 photons=${HMCRAD_E2E_PHOTONS:-60000}
 for scene in scene1 scene2; do
-  for method in uniform count multichannel count+multistage multichannel+multistage variance variance+multistage; do
+  for method in uniform count multichannel count+multistage multichannel+multistage variance variance+multistage variance+multistage+linear; do
     for np in 1 2 3 4; do
       mpirun -np $np "$HMCRAD" run "$SRC/config/$scene.toml" --method "$method" --photons "$photons" \
         --epoch-photons 5000 --out "$scene-$method-$np.h5" -q >/dev/null

@@ -94,3 +94,55 @@ def plot_all(cfg, out, charts):
         ax.set_title(f"paper {name}: {scene}", fontsize=9); ax.legend(fontsize=8)
         save(fig, f"paper-{name}")
     write_tables(cfg, out, charts)
+
+
+def plot_point_study(summary, charts, peer=None):
+    """Charts of scripts/point-study: per scene, the error at the point reference against photons and
+    against single-rank seconds, every method (the default, +linear, the uniform grids) as run.
+
+    Bands are +-1 standard deviation over seeds (labelled). A dashed N^-1/2 guide through each scene's
+    default curve; the reference's own noise (removed from every point in quadrature) drawn as a floor;
+    on open-floor the peer's fixed points (RenderPark, linear basis, one core) beside the seconds chart.
+    Axes are log-log over fixed decades so curves apart by a few percent stay readable."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    charts.mkdir(parents=True, exist_ok=True)
+    scenes = sorted({k[0] for k in summary})
+    for scene in scenes:
+        methods = sorted({k[1] for k in summary if k[0] == scene}, key=lambda m: (m.startswith("uniform"), m))
+        fig, axs = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+        noise = max(v["noise"] for k, v in summary.items() if k[0] == scene)
+        lo, hi = [], []
+        for ax, xcol in zip(axs, ["photons", "seconds"]):
+            for i, method in enumerate(methods):
+                pts = sorted((k[2], v) for k, v in summary.items() if k[0] == scene and k[1] == method)
+                x = np.array([v["seconds"] if xcol == "seconds" else n for n, v in pts], dtype=float)
+                m = np.array([v["mean"] for _, v in pts])
+                s = np.nan_to_num(np.array([v["std"] for _, v in pts]))
+                uniform = method.startswith("uniform")
+                style = dict(color="grey" if uniform else f"C{i}", ls=":" if uniform else "-",
+                             marker="s" if uniform else "o", ms=3)
+                ax.plot(x, m, label=method + (f" ({pts[-1][1]['leaves']:.0f} leaves)" if uniform else ""), **style)
+                if not uniform and len(pts) > 1:
+                    ax.fill_between(x, np.maximum(m - s, 1e-5), m + s, color=style["color"], alpha=0.2,
+                                    label=f"{method}: ±1 std over {pts[0][1]['n']} seeds")
+                lo.extend(m[m > 0]); hi.extend(m + s)
+                if method == "default" and len(x) and xcol == "photons":
+                    guide = m[0] * (x / x[0]) ** -0.5
+                    ax.plot(x, guide, "k--", lw=0.8, label="N^-1/2 through the default")
+            ax.axhline(noise, color="k", lw=0.8, ls="-.", label=f"reference noise {100 * noise:.2f}%")
+            if peer and scene == "open-floor" and xcol == "seconds":
+                ax.plot([p[0] for p in peer], [p[1] for p in peer], "k*", ms=9, label="RenderPark (linear basis)")
+            ax.set_xscale("log"); ax.set_yscale("log"); ax.grid(True, which="both", alpha=0.3)
+            ax.set_xlabel({"photons": "photons", "seconds": "seconds (one rank)"}[xcol])
+            ax.set_title(f"{scene}: error vs {xcol}", fontsize=10)
+        # Fixed decades around the data: never an axis spanning a few parts in 10^5.
+        if lo:
+            axs[0].set_ylim(10 ** np.floor(np.log10(min(min(lo), noise))), 10 ** np.ceil(np.log10(max(hi))))
+        axs[0].set_ylabel("relative RMS irradiance error at the points (reference noise removed)")
+        axs[1].legend(fontsize=7, loc="lower left")
+        fig.tight_layout()
+        fig.savefig(charts / f"point-error-{scene}.png", dpi=72)
+        fig.savefig(charts / f"point-error-{scene}.svg")
+        plt.close(fig)
