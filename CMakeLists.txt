@@ -12,7 +12,7 @@ endif()
 option(HMCRAD_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(HMCRAD_TESTS "Build the GoogleTest suite" ON)
 
-find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(MPI REQUIRED COMPONENTS C)  # the C API only: no libmpi_cxx to load at start-up
 find_package(embree 3 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenEXR 3 REQUIRED)
@@ -35,7 +35,7 @@ file(GLOB HMCRAD_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp ${PRO
 add_library(hmcrad_core STATIC ${HMCRAD_SOURCES})
 target_include_directories(hmcrad_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR}
                                               ${PROJECT_BINARY_DIR}/generated)
-target_link_libraries(hmcrad_core PUBLIC MPI::MPI_CXX embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
+target_link_libraries(hmcrad_core PUBLIC MPI::MPI_C embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
                                          tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG assimp::assimp
                                          OpenSSL::Crypto)
 configure_file(${PROJECT_SOURCE_DIR}/include/hmcrad/version.hpp.in

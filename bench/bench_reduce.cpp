@@ -9,11 +9,13 @@
 #include <vector>
 
 #include "hmcrad/comm.hpp"
+#include "hmcrad/run.hpp"
 
 using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
   hmcrad::Comm comm(&argc, &argv);
+  hmcrad::keep_freed_memory();  // as a run does
   std::vector<double> sizes, times;
   for (std::size_t nodes : {100, 1000, 10000, 100000, 1000000}) {
     std::vector<std::uint64_t> buffer(nodes * 7, 1);

@@ -4,10 +4,13 @@
 # machine moves every figure.
 #   1. scene1, 10^7 photons: 2 ranks vs 1 rank, and 1 rank x 2 threads vs 1 x 1; exchange share
 #   2. the 2006-patch scene (scripts/make-boxes-scene.py), 3 x 10^6 photons: 2 ranks vs 1; exchange share
-#   3. the office scene, when its generator is there: 2 ranks vs 1; exchange share
+#   3. the office scene (scripts/make-office.py), same photons as the boxes: 2 ranks vs 1; exchange share
 #   4. start-up: a 1-photon run of open-floor outside mpirun
 #   5. the raw exchange cost (bench_reduce) and the tracer against bare Embree (bench_throughput)
 # Usage: scripts/bench-scaling.sh [repeats=3] [scene1 photons=1e7] [boxes photons=3e6]
+# On a machine others are using, give the benchmark the cores: as root,
+#   echo 0 > /proc/sys/kernel/sched_autogroup_enabled; nice -n -20 scripts/bench-scaling.sh
+# (with autogroups on, nice only orders processes within one terminal session).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh release >/dev/null
@@ -29,7 +32,9 @@ pair() {
   for rep in $(seq "$repeats"); do
     for layout in "$a" "$b"; do
       read -r np threads <<<"$layout"
-      mpirun -np "$np" $bin run "$scene" --photons "$n" --threads "$threads" \
+      # --bind-to none: Open MPI binds each rank to one core by default (for 2 ranks or fewer), which
+      # would put a rank's threads on one core.
+      mpirun --bind-to none -np "$np" $bin run "$scene" --photons "$n" --threads "$threads" \
         --out "$work/$name-${np}x$threads-$rep.h5" -q >/dev/null
     done
   done
@@ -62,12 +67,8 @@ pair scene1 config/scene1.toml "$photons" "1 1" "2 1"
 pair scene1-threads config/scene1.toml "$photons" "1 1" "1 2"
 $py scripts/make-boxes-scene.py "$work/boxes.toml"
 pair boxes "$work/boxes.toml" "$box_photons" "1 1" "2 1"
-if [[ -x scripts/make-office-scene.py ]]; then
-  $py scripts/make-office-scene.py "$work/office.toml"
-  pair office "$work/office.toml" "$box_photons" "1 1" "2 1"
-else
-  echo "== office: no scripts/make-office-scene.py in this tree; skipped"
-fi
+$py scripts/make-office.py "$work" >/dev/null
+pair office "$work/office.toml" "$box_photons" "1 1" "2 1"
 
 echo "== start-up: hmcrad run config/open-floor.toml --photons 1, outside mpirun, 11 runs $(load)"
 for k in $(seq 11); do

@@ -1,5 +1,6 @@
 #include "hmcrad/run.hpp"
 
+#include <malloc.h>
 #include <sched.h>
 
 #include <algorithm>
@@ -10,7 +11,9 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
+#include <span>
 #include <sstream>
 #include <thread>
 
@@ -130,6 +133,17 @@ void check_same_surfaces(const Scene& reference, const Scene& scene, const std::
   if (!same) throw InputError(path + ": the reference is of another scene (its patches differ); make one with 'hmcrad reference'");
 }
 
+// More threads than the cores this rank may run on share them: mpirun binds a rank to one core by
+// default, which makes `--threads 2` no faster than 1. Said once per rank that has the problem.
+void warn_if_threads_share_cores(int threads) {
+  const int cores = default_threads();
+  if (threads <= cores) return;
+  std::fprintf(stderr,
+               "hmcrad: warning: %d threads on %d core(s) (this process's CPU affinity); under mpirun give each "
+               "rank its cores, e.g. mpirun --map-by slot:PE=%d, or --bind-to none\n",
+               threads, cores, threads);
+}
+
 struct Loop {
   Loop(const Scene& s, const RunOptions& o, const Comm& c, std::string ck)
       : scene(s), options(o), comm(c), checkpoint_path(std::move(ck)) {}
@@ -184,7 +198,9 @@ struct Loop {
     auto last_checkpoint = start;
     std::uint64_t epochs_since_checkpoint = 0;
     EpochTally tally;
+    std::vector<EpochTally> thread_tallies;
     const int threads = options.threads > 0 ? options.threads : default_threads();
+    warn_if_threads_share_cores(threads);
     const SlowDown slow = test_slow_down(comm.rank());
     std::uint64_t traced = 0;  // photons this rank traced
     progress.update(state.photons_done, state.forest.current_nodes().size());
@@ -195,7 +211,7 @@ struct Loop {
                                     : epoch_end(state.photons_done, total, scene.settings.epoch_photons);
       tally.reset(state.forest.size());
       ExactStats stats;
-      traced += trace_epoch(comm, tracer, state.forest, {state.photons_done, end, threads, slow}, tally, stats);
+      traced += trace_epoch(comm, tracer, state.forest, {state.photons_done, end, threads, slow, &thread_tallies}, tally, stats);
       const std::uint64_t splits =
           close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion, scene.settings.max_nodes, end);
       state.photons_done = end;
@@ -293,7 +309,9 @@ std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& 
   const std::uint64_t photons = work.last - work.first;
   const int threads = std::max(1, work.threads);
   const std::uint64_t chunk = chunk_size(photons, std::uint64_t(comm.size()) * std::uint64_t(threads));
-  std::vector<EpochTally> tallies(std::size_t(threads - 1));
+  std::vector<EpochTally> own;
+  std::vector<EpochTally>& tallies = work.thread_tallies ? *work.thread_tallies : own;
+  tallies.resize(std::size_t(threads - 1));
   std::vector<ExactStats> thread_stats(std::size_t(threads - 1));
   std::vector<std::uint64_t> traced(std::size_t(threads), 0);
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
@@ -365,7 +383,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
     if (comm.is_root()) {
       // The root's own rows are in place; the others' (its own records come first) are added.
       const std::size_t own = touched.size() * (EpochTally::kFields + 1);
-      tally.add_packed(std::vector<std::uint64_t>(records.begin() + std::ptrdiff_t(own), records.end()), touched);
+      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), touched);
       std::sort(touched.begin(), touched.end());
       touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
     }
@@ -405,6 +423,17 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
 
 void request_stop() { g_stop_requested = 1; }
 
+void keep_freed_memory() {
+  // glibc hands blocks above its mmap threshold (adaptive, at most 32 MB) straight back to the kernel
+  // when they are freed, and trims the heap's top beyond its trim threshold. The epoch loop frees and
+  // allocates blocks of the forest's size every epoch (its own tallies, MPI's reduce buffers), so
+  // each epoch paid a page fault for every 4 kB of them again: measured on the 2006-patch scene on 2
+  // ranks, the reduce of 5 MB tallies took 18 ms instead of 3 ms, and the run 4.7 s instead of 3.6 s
+  // (docs/performance.md). Keeping freed memory in the heap costs at most the largest tallies' size.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+}
+
 void install_stop_handlers() {
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGUSR1, on_stop_signal);
@@ -417,6 +446,7 @@ std::string default_checkpoint_path(const std::string& out) {
 
 int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   install_stop_handlers();  // again, in case a caller did not: harmless
+  keep_freed_memory();
   Loop loop(scene, options, comm,
             options.checkpoint.empty() ? default_checkpoint_path(options.out) : options.checkpoint);
   const std::string method = scene.settings.method;

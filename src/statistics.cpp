@@ -1,18 +1,49 @@
 // Epoch tallies and the root's node statistics: adding epochs, splits and validation.
 #include "hmcrad/statistics.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
 namespace hmcrad {
 
+void EpochTally::reset(std::size_t node_count) {
+  // Zeroing only the touched rows pays while they are a small part of the tally (a fifth, to leave
+  // room for their scattered cache lines against one streaming clear).
+  if (rows_known_ && touched_.size() * 5 < node_count) {
+    for (NodeId id : touched_) std::fill_n(row(id), kFields, std::uint64_t(0));
+  } else {
+    std::fill(data_.begin(), data_.end(), std::uint64_t(0));
+  }
+  data_.resize(node_count * kFields, 0);  // grows geometrically, keeps its storage when it shrinks
+  touched_.clear();
+  rows_known_ = true;
+}
+
+void EpochTally::add_row(NodeId id, const std::uint64_t* fields) {
+  std::uint64_t* r = row(id);
+  if (rows_known_ && r[TallyFields::kHits] == 0 && fields[TallyFields::kHits] != 0) touched_.push_back(id);
+  for (int f = 0; f < kFields; ++f) r[f] += fields[f];
+}
+
 void EpochTally::merge(const EpochTally& other) {
   if (other.data_.size() != data_.size()) throw std::logic_error("EpochTally::merge: different structures");
-  for (std::size_t i = 0; i < data_.size(); ++i) data_[i] += other.data_[i];
+  if (!other.rows_known_) {
+    for (std::size_t i = 0; i < data_.size(); ++i) data_[i] += other.data_[i];
+    rows_known_ = false;
+    return;
+  }
+  for (NodeId id : other.touched_) add_row(id, other.row(id));
 }
 
 std::vector<NodeId> EpochTally::touched() const {
   std::vector<NodeId> out;
+  // Sorting the list pays while it is short; a scan of the hit column beats sorting a long one.
+  if (rows_known_ && touched_.size() * 16 < node_count()) {
+    out = touched_;
+    std::sort(out.begin(), out.end());
+    return out;
+  }
   const auto nodes = static_cast<NodeId>(node_count());
   for (NodeId id = 0; id < nodes; ++id)
     if (row(id)[TallyFields::kHits] != 0) out.push_back(id);
@@ -29,13 +60,12 @@ std::vector<std::uint64_t> EpochTally::pack(const std::vector<NodeId>& ids) cons
   return out;
 }
 
-void EpochTally::add_packed(const std::vector<std::uint64_t>& records, std::vector<NodeId>& ids) {
+void EpochTally::add_packed(std::span<const std::uint64_t> records, std::vector<NodeId>& ids) {
   if (records.size() % (kFields + 1) != 0) throw std::logic_error("EpochTally::add_packed: partial record");
   for (std::size_t at = 0; at < records.size(); at += kFields + 1) {
     const std::uint64_t id = records[at];
     if (id >= node_count()) throw std::logic_error("EpochTally::add_packed: node " + std::to_string(id) + " out of range");
-    std::uint64_t* r = row(static_cast<NodeId>(id));
-    for (int f = 0; f < kFields; ++f) r[f] += records[at + 1 + std::size_t(f)];
+    add_row(static_cast<NodeId>(id), &records[at + 1]);
     ids.push_back(static_cast<NodeId>(id));
   }
 }

@@ -518,7 +518,37 @@ TEST(EpochTallyPack, RoundTripsTheTouchedRows) {
   b.add_packed(a.pack(touched), ids);
   EXPECT_EQ(b.data(), a.data());
   EXPECT_EQ(ids, touched);
-  EXPECT_THROW(b.add_packed({999, 1, 2, 3, 4, 5, 6, 7}, ids), std::logic_error);
+  EXPECT_THROW(b.add_packed(std::vector<std::uint64_t>{999, 1, 2, 3, 4, 5, 6, 7}, ids), std::logic_error);
+}
+
+// The tally clears and merges only the rows it touched; every path must leave it as a plain
+// row-by-row tally would: empty after reset, the union of rows after a merge, exact sums.
+TEST(EpochTallyRows, ResetAndMergeAgreeWithDenseRows) {
+  const Hit hit{0, 0, 0, Rgb(0.25, 0.5, 1)};
+  EpochTally a, b;
+  a.reset(1000);
+  b.reset(1000);
+  for (NodeId id : {900, 5, 5, 77}) a.record(id, hit);
+  for (NodeId id : {77, 3}) b.record(id, hit);
+  a.merge(b);
+  const EpochTally& seen = a;  // reads through data() const keep the touched rows known
+  EXPECT_EQ(a.touched(), (std::vector<NodeId>{3, 5, 77, 900}));
+  EXPECT_EQ(seen.row(77)[TallyFields::kHits], 2u);
+  EXPECT_EQ(seen.row(5)[TallyFields::kHits], 2u);
+  a.reset(1200);  // few rows touched: cleared one by one
+  EXPECT_EQ(a.node_count(), 1200u);
+  EXPECT_TRUE(std::all_of(seen.data().begin(), seen.data().end(), [](std::uint64_t v) { return v == 0; }));
+  a.data()[std::size_t(600) * EpochTally::kFields] = 4;  // written from outside (a dense reduce)
+  EXPECT_EQ(a.touched(), (std::vector<NodeId>{600}));
+  a.reset(1200);  // the tally no longer knows its rows: cleared whole
+  EXPECT_TRUE(a.touched().empty());
+  EXPECT_TRUE(std::all_of(a.data().begin(), a.data().end(), [](std::uint64_t v) { return v == 0; }));
+  for (NodeId id = 0; id < 1200; id += 2) a.record(id, hit);  // most rows: cleared whole
+  a.reset(10);
+  EXPECT_EQ(a.node_count(), 10u);
+  EXPECT_TRUE(a.touched().empty());
+  a.reset(1200);
+  EXPECT_TRUE(std::all_of(a.data().begin(), a.data().end(), [](std::uint64_t v) { return v == 0; }));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 // list of splits; every rank applies the same splits, so node ids agree everywhere.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "hmcrad/comm.hpp"
 #include "hmcrad/refine.hpp"
@@ -44,6 +45,9 @@ struct EpochWork {
   std::uint64_t first = 0, last = 0;
   int threads = 1;
   SlowDown slow;
+  // The other threads' tallies, kept from epoch to epoch so that their storage is reused (null: made
+  // for this epoch alone).
+  std::vector<EpochTally>* thread_tallies = nullptr;
 };
 
 // Traces this rank's chunks into `tally` (sized to the forest) and `stats`; each thread fills its own
@@ -59,6 +63,11 @@ std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& 
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now);
 
+// Makes the process's allocator keep freed memory instead of returning it to the kernel, so that the
+// per-epoch buffers of the forest's size do not fault their pages in again every epoch. run() calls
+// it; so do the benchmarks that time the exchange.
+void keep_freed_memory();
+
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".
 std::string default_checkpoint_path(const std::string& out);
 
@@ -73,8 +82,5 @@ void install_stop_handlers();
 
 // Ask the running loop to checkpoint and stop at the next epoch boundary (what SIGTERM/SIGUSR1 do).
 void request_stop();
-// SIGTERM and SIGUSR1 request that stop. `hmcrad run` installs them first thing, before MPI and the
-// scene are loaded, so a signal that comes while the process starts is not lost (run() does it too).
-void install_stop_handlers();
 
 }  // namespace hmcrad

@@ -8,6 +8,7 @@
 // Tracer::watts_per_weight), so the sum over ranks and threads is exact and independent of how photons
 // were shared among them; the root converts once, in node-id order, when it adds an epoch.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "hmcrad/hit.hpp"
@@ -37,16 +38,23 @@ inline void tally_hit(const Hit& hit, std::uint64_t* row) {
   }
 }
 
-// One epoch's hits per node of the current structure: TallyFields::kCount integers per node.
+// One epoch's hits per node of the current structure: TallyFields::kCount integers per node. It
+// remembers which rows it touched, so that clearing it, merging it and packing it for the exchange
+// cost what the epoch touched, not what the forest holds; and it keeps its storage from epoch to
+// epoch (a forest of 10^5 nodes is 5.6 MB of rows, and fresh pages cost a page fault each).
 class EpochTally {
  public:
   static constexpr int kFields = TallyFields::kCount;
 
-  void reset(std::size_t node_count) { data_.assign(node_count * kFields, 0); }
+  // Empties the tally and sizes it to `node_count` rows.
+  void reset(std::size_t node_count);
   std::size_t node_count() const { return data_.size() / kFields; }
-  void record(NodeId id, const Hit& hit) { tally_hit(hit, row(id)); }
+  void record(NodeId id, const Hit& hit) {
+    std::uint64_t* r = row(id);
+    if (r[TallyFields::kHits] == 0) touched_.push_back(id);
+    tally_hit(hit, r);
+  }
   void prefetch(NodeId id) const { __builtin_prefetch(row(id), 1); }
-  std::uint64_t* row(NodeId id) { return &data_[static_cast<std::size_t>(id) * kFields]; }
   const std::uint64_t* row(NodeId id) const { return &data_[static_cast<std::size_t>(id) * kFields]; }
   // Adds another tally of the same structure, exactly (a thread's, a rank's).
   void merge(const EpochTally& other);
@@ -55,13 +63,23 @@ class EpochTally {
   // Those rows as (id, fields...) records, and adding such records back (exactly).
   std::vector<std::uint64_t> pack(const std::vector<NodeId>& ids) const;
   // Adds packed records to this tally; appends the ids it added to `ids` (unsorted, may repeat).
-  void add_packed(const std::vector<std::uint64_t>& records, std::vector<NodeId>& ids);
+  void add_packed(std::span<const std::uint64_t> records, std::vector<NodeId>& ids);
 
-  std::vector<std::uint64_t>& data() { return data_; }
+  // Every row, for a dense exchange. Whoever writes through it may touch any row, so the tally
+  // forgets which rows it touched and finds them again by looking (touched(), reset()).
+  std::vector<std::uint64_t>& data() {
+    rows_known_ = false;
+    return data_;
+  }
   const std::vector<std::uint64_t>& data() const { return data_; }
 
  private:
+  std::uint64_t* row(NodeId id) { return &data_[static_cast<std::size_t>(id) * kFields]; }
+  void add_row(NodeId id, const std::uint64_t* fields);
+
   std::vector<std::uint64_t> data_;
+  std::vector<NodeId> touched_;  // the rows with hits, in the order they got their first (if rows_known_)
+  bool rows_known_ = true;
 };
 
 // The root's statistics of every node, received since the node's start_photon.

@@ -5,6 +5,8 @@
 #
 # Usage (from the repository, or with HMCRAD_HOME set):
 #   sbatch -n 4 --time=2:00:00 scripts/slurm/hmcrad.sbatch SCENE.toml OUT.h5 [extra 'hmcrad run' flags]
+#   sbatch -N 4 --ntasks-per-node=1 --cpus-per-task=64 scripts/slurm/hmcrad.sbatch SCENE.toml OUT.h5
+#                   (hybrid: one rank per node, 64 tracing threads each, one forest per node)
 #   HMCRAD_SCENE=SCENE.toml HMCRAD_OUT=OUT.h5 HMCRAD_ARGS="--photons 1000000000" sbatch -n 4 scripts/slurm/hmcrad.sbatch
 # Relative paths are taken from the job's working folder (the submit folder, or sbatch --chdir); the
 # log is hmcrad-JOBID.out there, appended to across requeues.
@@ -15,8 +17,8 @@
 #   HMCRAD_MPI_ENV  file sourced before mpirun (default: $HMCRAD_HOME/scripts/mpi-env.sh, which allows
 #                   running as root and oversubscription and picks shared memory + TCP; set it to an
 #                   empty string on a cluster with a fast fabric, to keep the site's MPI settings)
-#   HMCRAD_MPIRUN   launcher command (default: "mpirun -np $SLURM_NTASKS"; OpenMPI takes the allocation
-#                   from Slurm)
+#   HMCRAD_MPIRUN   launcher command (default: "mpirun -np $SLURM_NTASKS", plus "--map-by slot:PE=N"
+#                   when the job has --cpus-per-task=N; OpenMPI takes the allocation from Slurm)
 #
 # The cycle: Slurm sends SIGUSR1 to this batch shell LEAD seconds before the time limit (--signal below;
 # Slurm checks about every 30 s, so it arrives up to 30 s later than asked). The trap forwards it to
@@ -112,6 +114,11 @@ fi
 # --- run, forwarding stop signals ---------------------------------------------------------------------
 # Hybrid jobs (--cpus-per-task=C): each rank gets C cores and as many tracing threads.
 default_launcher="mpirun -np ${SLURM_NTASKS:-1}"
+# Hybrid jobs (--cpus-per-task=N): one rank per task, its N cores given to it, so that its --threads
+# (default: the cores it may use) share one scene and one forest.
+if [[ ${SLURM_CPUS_PER_TASK:-1} -gt 1 ]]; then
+  default_launcher+=" --map-by slot:PE=$SLURM_CPUS_PER_TASK"
+fi
 if [[ -n ${SLURM_CPUS_PER_TASK:-} && ${SLURM_CPUS_PER_TASK} -gt 1 ]]; then
   default_launcher+=" --map-by slot:pe=$SLURM_CPUS_PER_TASK"
   [[ " ${extra[*]} " == *" --threads "* ]] || extra+=(--threads "$SLURM_CPUS_PER_TASK")

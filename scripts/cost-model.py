@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""The exchange cost model: predicted exchange share of a run at many ranks, from one measured run.
+
+    python3 scripts/cost-model.py RESULT.h5 [--photons 1e9] [--ranks 2,64,1024,10000]
+                                  [--alpha 8e-6 --beta 1.0e9] [--epoch-photons 0]
+
+RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh writes them). From it:
+  t_photon   tracing time per photon: (wall - exchange) / photons
+  nodes(n)   the forest's size after n photons: a power law fitted to the second half of /history
+  c_node     the root's serial work (decide + broadcast and apply) per node and epoch
+and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, or fixed ones):
+  trace_e    = S_e t_photon / P                    (S_e photons in the epoch, P ranks)
+  reduce_e   = ceil(log2 P) (alpha + 56 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
+  serial_e   = c_node T_e                          (the root decides while the others wait)
+The predicted share is sum(reduce + serial) / sum(trace + reduce + serial). It is a model: it assumes
+every rank as fast as this machine's cores and a perfect load balance (the chunks give that). alpha and
+beta default to this machine's shared memory (bench_reduce); a cluster link has about 2 us and 10 GB/s.
+"""
+import argparse
+import math
+
+import h5py
+import numpy as np
+
+FIELDS_BYTES = 7 * 8  # TallyFields::kCount fixed-point fields of 8 bytes per node
+
+
+def measure_points():
+    decade = 1000
+    while True:
+        for m in (1, 2, 3, 5):
+            yield m * decade
+        decade *= 10
+
+
+def next_measure_point(done):
+    for p in measure_points():
+        if p > done:
+            return p
+
+
+def epochs(total, epoch_photons):
+    """The epoch ends of a run (run_state.cpp's epoch_end)."""
+    done, out = 0, []
+    while done < total:
+        if epoch_photons:
+            end = min(total, done + epoch_photons)
+        else:
+            end = min(total, done + max(10000, done // 16), next_measure_point(done))
+        out.append(end)
+        done = end
+    return out
+
+
+def fit_nodes(photons, nodes):
+    half = len(photons) // 2
+    b, log_a = np.polyfit(np.log(photons[half:]), np.log(nodes[half:]), 1)
+    return lambda n: math.exp(log_a) * n ** b, b
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("result")
+    ap.add_argument("--photons", type=float, default=1e9)
+    ap.add_argument("--ranks", default="2,64,1024,10000")
+    ap.add_argument("--alpha", type=float, default=8e-6, help="reduce latency per tree level, s")
+    ap.add_argument("--beta", type=float, default=1.0e9, help="reduce bandwidth, bytes/s")
+    ap.add_argument("--epoch-photons", type=float, default=0, help="fixed epochs (0: automatic)")
+    a = ap.parse_args()
+
+    with h5py.File(a.result, "r") as f:
+        p = f["provenance"].attrs
+        photons = np.asarray(f["history/photons"], dtype=float)
+        nodes = np.asarray(f["history/nodes"], dtype=float)
+        exchange = p["reduce_seconds"] + p["decide_seconds"] + p["broadcast_seconds"]
+        t_photon = (p["seconds"] - exchange) / photons[-1]
+        c_node = (p["decide_seconds"] + p["broadcast_seconds"]) / nodes.sum()
+    nodes_at, b = fit_nodes(photons, nodes)
+    total = int(a.photons)
+    ends = epochs(total, int(a.epoch_photons))
+    sizes = np.diff([0] + ends)
+    forest = np.array([nodes_at(e) for e in ends])
+    print(f"from {a.result}: t_photon {t_photon * 1e6:.3f} us, forest ~ N^{b:.2f} "
+          f"({forest[-1]:.3g} nodes at {total:.3g} photons), serial {c_node * 1e9:.1f} ns per node and epoch; "
+          f"alpha {a.alpha * 1e6:.1f} us, beta {a.beta / 1e9:.2f} GB/s; {len(ends)} epochs "
+          f"({'fixed ' + str(int(a.epoch_photons)) if a.epoch_photons else 'automatic'})")
+    print(f"{'ranks':>8} {'trace s':>10} {'reduce s':>10} {'serial s':>10} {'share':>7}  limited by")
+    for P in (int(x) for x in a.ranks.split(",")):
+        trace = sizes.sum() * t_photon / P
+        reduce = math.ceil(math.log2(P)) * (len(ends) * a.alpha + FIELDS_BYTES * forest.sum() / a.beta)
+        serial = c_node * forest.sum()
+        share = (reduce + serial) / (trace + reduce + serial)
+        limit = "reduce bandwidth (beta)" if reduce > serial else "root's serial decision (c_node)"
+        print(f"{P:>8} {trace:>10.3g} {reduce:>10.3g} {serial:>10.3g} {100 * share:>6.1f}%  {limit}")
+
+
+if __name__ == "__main__":
+    main()
