@@ -22,9 +22,11 @@
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/evaluate.hpp"
+#include "hmcrad/fault.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/progress.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/run_state.hpp"
 #include "hmcrad/settings.hpp"
@@ -375,6 +377,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   const auto t0 = Clock::now();
   std::vector<NodeId> touched = tally.touched();
   std::vector<std::uint64_t> energy = stats.data;
+  if (!comm.is_root()) fault_point("reduce");  // fault tests hold a rank here to kill it mid-reduce
   comm.reduce_sum_to_root(energy);
   const std::uint64_t touched_over_ranks = comm.sum(touched.size());
   std::uint64_t bytes_in = energy.size() * sizeof(std::uint64_t);
@@ -452,6 +455,7 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
   const std::string method = scene.settings.method;
   loop.meta.method = method;
   loop.meta.ranks = comm.size();
+  loop.meta.hosts = comm.gather_to_root(host_name());
   loop.uniform = method == "uniform";
   try {
     if (!loop.uniform) loop.criterion = parse_criterion(method, scene.settings);

@@ -25,7 +25,7 @@ struct RunOptions {
   std::uint64_t checkpoint_every_epochs = 0;
   double checkpoint_seconds = 0;
   bool quiet = false;
-  std::string reference;                   // record the error against this reference
+  std::string reference;                   // record the error against this reference in /history
   int threads = 0;                         // tracing threads per rank (0 = the cores this rank may use)
 };
 
