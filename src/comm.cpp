@@ -1,5 +1,8 @@
 #include "hmcrad/comm.hpp"
 
+// The C API only: without these, mpi.h pulls in the deprecated C++ bindings and their library.
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 
 #include <algorithm>
