@@ -167,6 +167,10 @@ std::vector<NodeId> Forest::current_nodes() const {
   return out;
 }
 
+std::size_t Forest::current_count() const {
+  return std::size_t(std::count(role_.begin(), role_.end(), Role::current));
+}
+
 std::vector<std::uint64_t> Forest::nodes_per_depth() const {
   std::vector<std::uint64_t> out(std::size_t(max_depth_) + 1, 0);
   for (std::uint8_t d : depth_) ++out[d];

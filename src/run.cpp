@@ -205,7 +205,7 @@ struct Loop {
     warn_if_threads_share_cores(threads);
     const SlowDown slow = test_slow_down(comm.rank());
     std::uint64_t traced = 0;  // photons this rank traced
-    progress.update(state.photons_done, state.forest.current_nodes().size());
+    progress.update(state.photons_done, state.forest.current_count());
     while (state.photons_done < total) {
       // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
       const std::uint64_t end = uniform && scene.settings.epoch_photons == 0
@@ -219,7 +219,7 @@ struct Loop {
       state.photons_done = end;
       ++state.epochs_done;
       state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count() - measuring_seconds;
-      const std::uint64_t leaves = state.forest.current_nodes().size();
+      const std::uint64_t leaves = state.forest.current_count();
       if (comm.is_root()) {
         EpochRecord record{end, leaves, state.forest.size(), splits, state.seconds, -1, -1};
         if (reference && (end == total || next_measure_point(end - 1) == end)) measure(record);
@@ -248,7 +248,7 @@ struct Loop {
         }
       }
     }
-    progress.finish(state.photons_done, state.forest.current_nodes().size());
+    progress.finish(state.photons_done, state.forest.current_count());
     const std::vector<std::uint64_t> per_rank = comm.gather(traced);
     if (comm.is_root()) finish(per_rank, threads);
     return 0;
@@ -260,7 +260,7 @@ struct Loop {
     if (wrote_checkpoint) std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
     const TraceStats t = state.stats.totals();
     std::printf("hmcrad: wrote %s: %zu leaves, %zu nodes, %llu photons, %.2f s on %d rank(s)\n",
-                options.out.c_str(), state.forest.current_nodes().size(), state.forest.size(),
+                options.out.c_str(), state.forest.current_count(), state.forest.size(),
                 (unsigned long long)state.photons_done, state.seconds, comm.size());
     // Which rank traced what depends on their speed (chunks are taken at run time); the result does not.
     std::string shares;

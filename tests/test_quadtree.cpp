@@ -79,6 +79,7 @@ TEST(Forest, UniformIsAFullGridWithoutPreviews) {
   EXPECT_EQ(f.max_depth(), depth);
   const std::vector<NodeId> current = f.current_nodes();
   ASSERT_EQ(current.size(), 2u * 64u);
+  EXPECT_EQ(f.current_count(), current.size());
   for (NodeId id : current) {
     EXPECT_EQ(f.node(id).depth, depth);
     EXPECT_FALSE(f.node(id).has_children());
@@ -220,6 +221,7 @@ void check_structure(const Forest& f, const NodeStatistics* st = nullptr) {
 void check_tiling(const Forest& f, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const std::vector<NodeId> current = f.current_nodes();
+  EXPECT_EQ(f.current_count(), current.size());
   for (int k = 0; k < 64; ++k) {
     const int patch = int(rng() % std::uint64_t(f.patch_count()));
     const double s = u(rng), t = u(rng);

@@ -182,6 +182,7 @@ class Forest {
   std::size_t split_cost(NodeId current) const;
 
   std::vector<NodeId> current_nodes() const;  // in id order
+  std::size_t current_count() const;          // current_nodes().size(), without building the list
   std::vector<std::uint64_t> nodes_per_depth() const;  // all roles; index = depth, max_depth()+1 entries
 
   // Rebuild from stored nodes (checkpoint, results file); validates the structure, throws on corruption.
