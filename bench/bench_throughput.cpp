@@ -20,6 +20,8 @@
 //    the tracer (latency-bound) instead of overlapping in the out-of-order core.
 //    For analytic mode the old reference (room and box only, the sphere test left out) is printed too.
 // 3. ratio = tracer rays/s / bare rays/s; the target is >= 0.7.
+// 4. In analytic mode, the same bare rays several per Embree call (rtcIntersect1M streams of 64,
+//    rtcIntersect8 packets), against one per call: whether a tracer with photons in flight could gain.
 // Every loop runs N (3) times, the loops alternating within each repetition (the machine is shared and
 // noisy: other jobs may run on the other core); best and median rates are printed.
 #include <algorithm>
@@ -114,6 +116,58 @@ double bare_pass(const Geometry& geometry, const Scene& scene, const std::vector
     rtcIntersect1(rtc, &context, &rh);
     hits += sphere_hit || rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     if (chained) dependency = std::min(rh.ray.tfar, 1e30f) * 0.0f;
+  }
+  return double(rays.size()) / seconds_since(t0);
+}
+
+// The same rays as bare_pass (sphere test first, then Embree), several in flight per Embree call: a
+// stream of `width` rays through rtcIntersect1M, or packets of 8 through rtcIntersect8. If neither
+// beats one ray per call on these rays, a tracer that keeps several photons in flight cannot either.
+// Only for the analytic sphere: the scene then holds no user geometry, whose callback takes one ray.
+enum class Packet { stream, eight };
+
+double bare_packet_pass(const Geometry& geometry, const Scene& scene, const std::vector<LoggedRay>& rays,
+                        Packet packet, std::uint64_t& hits) {
+  constexpr std::size_t kWidth = 64;  // the stream's length; a multiple of 8
+  const RTCScene rtc = geometry.embree_scene();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  std::vector<RTCRayHit> block(kWidth);
+  std::vector<bool> sphere_hit(kWidth);
+  hits = 0;
+  const auto t0 = Clock::now();
+  for (std::size_t first = 0; first < rays.size(); first += kWidth) {
+    const std::size_t n = std::min(kWidth, rays.size() - first);
+    for (std::size_t k = 0; k < n; ++k) {
+      const LoggedRay& r = rays[first + k];
+      const Vec3 o(r.org[0], r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
+      double tmax = INFINITY, t;
+      sphere_hit[k] = false;
+      for (const Sphere& sp : scene.spheres)
+        if (solve_sphere(sp.centre, sp.radius, o, d, 0.0, tmax, t)) tmax = t, sphere_hit[k] = true;
+      block[k] = embree_ray(o, d, 0.0, tmax);
+    }
+    if (packet == Packet::stream) {
+      rtcIntersect1M(rtc, &context, block.data(), unsigned(n), sizeof(RTCRayHit));
+    } else {
+      for (std::size_t at = 0; at < n; at += 8) {
+        alignas(32) int valid[8];
+        alignas(32) RTCRayHit8 p;
+        for (int k = 0; k < 8; ++k) {
+          const bool on = at + k < n;
+          valid[k] = on ? -1 : 0;
+          const RTCRayHit& h = block[on ? at + k : at];
+          p.ray.org_x[k] = h.ray.org_x, p.ray.org_y[k] = h.ray.org_y, p.ray.org_z[k] = h.ray.org_z;
+          p.ray.dir_x[k] = h.ray.dir_x, p.ray.dir_y[k] = h.ray.dir_y, p.ray.dir_z[k] = h.ray.dir_z;
+          p.ray.tnear[k] = h.ray.tnear, p.ray.tfar[k] = h.ray.tfar, p.ray.time[k] = 0;
+          p.ray.mask[k] = 0xFFFFFFFFu, p.ray.id[k] = 0, p.ray.flags[k] = 0;
+          p.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID, p.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect8(valid, rtc, &context, &p);
+        for (int k = 0; k < 8 && at + k < n; ++k) block[at + k].hit.geomID = p.hit.geomID[k];
+      }
+    }
+    for (std::size_t k = 0; k < n; ++k) hits += sphere_hit[k] || block[k].hit.geomID != RTC_INVALID_GEOMETRY_ID;
   }
   return double(rays.size()) / seconds_since(t0);
 }
@@ -221,6 +275,14 @@ void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::u
   if (analytic && !scene.spheres.empty())
     series.emplace_back("old reference: rtcIntersect1 on room and box only (no sphere)",
                       [&] { return bare_pass(geometry, scene, rays, Bare::embree_only, false, hits_old); });
+  std::uint64_t hits_stream = 0, hits_eight = 0;
+  const std::size_t first_packet = series.size();
+  if (analytic) {
+    series.emplace_back("bare sphere test + rtcIntersect1M, streams of 64",
+                        [&] { return bare_packet_pass(geometry, scene, rays, Packet::stream, hits_stream); });
+    series.emplace_back("bare sphere test + rtcIntersect8, packets of 8",
+                        [&] { return bare_packet_pass(geometry, scene, rays, Packet::eight, hits_eight); });
+  }
 
   for (int rep = 0; rep < g_repeats; ++rep)
     for (Series& s : series) s.rates.push_back(s.pass());
@@ -233,9 +295,18 @@ void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::u
   for (int t : {0, 2, 4}) print_ratio(series[t], series[1]);
   std::printf("  ratio tracer / chained bare:\n");
   for (int t : {0, 2, 4}) print_ratio(series[t], series[3]);
-  if (series.size() > 5) {
+  if (series.size() > 5 && first_packet > 5) {
     std::printf("  ratio against the old reference (no sphere in the bare loop):\n");
     print_ratio(series[0], series[5]);
+  }
+  if (series.size() > first_packet) {
+    std::printf("  several rays per Embree call against one (same rays; hits %llu and %llu of %llu):\n",
+                (unsigned long long)hits_stream, (unsigned long long)hits_eight, (unsigned long long)hits_bare);
+    for (std::size_t k = first_packet; k < series.size(); ++k) {
+      const Figures p = series[k].figures(), one = series[1].figures();
+      std::printf("    %-50s %.3f (best) / %.3f (median)\n", series[k].label.c_str(), p.best / one.best,
+                  p.median / one.median);
+    }
   }
 }
 
