@@ -123,7 +123,12 @@ def plot_point_study(summary, charts, peer=None):
                 uniform = method.startswith("uniform")
                 style = dict(color="grey" if uniform else f"C{i}", ls=":" if uniform else "-",
                              marker="s" if uniform else "o", ms=3)
-                ax.plot(x, m, label=method + (f" ({pts[-1][1]['leaves']:.0f} leaves)" if uniform else ""), **style)
+                first_grid = uniform and not any(mm.startswith("uniform") for mm in methods[:i])
+                label = ("uniform grids, labelled d = depth" if first_grid else None) if uniform else method
+                ax.plot(x, m, label=label, **style)
+                if uniform and len(x):
+                    ax.annotate(f"d{method.split('-')[1]}", (x[-1], m[-1]), fontsize=7, xytext=(3, 0),
+                                textcoords="offset points")
                 if not uniform and len(pts) > 1:
                     ax.fill_between(x, np.maximum(m - s, 1e-5), m + s, color=style["color"], alpha=0.2,
                                     label=f"{method}: ±1 std over {pts[0][1]['n']} seeds")
@@ -140,7 +145,7 @@ def plot_point_study(summary, charts, peer=None):
         # Fixed decades around the data: never an axis spanning a few parts in 10^5.
         if lo:
             axs[0].set_ylim(10 ** np.floor(np.log10(min(min(lo), noise))), 10 ** np.ceil(np.log10(max(hi))))
-        axs[0].set_ylabel("relative RMS irradiance error at the points (reference noise removed)")
+        axs[0].set_ylabel("relative RMS error at the points\n(reference noise removed)")
         axs[1].legend(fontsize=7, loc="lower left")
         fig.tight_layout()
         fig.savefig(charts / f"point-error-{scene}.png", dpi=72)
