@@ -137,3 +137,59 @@ def test_other_versions_are_refused_clearly(tmp_path):
     p = subprocess.run([hmcrad_binary(), "render", str(old), "-o", str(tmp_path / "x.exr")], capture_output=True,
                        text=True)
     assert p.returncode == 2 and "old.h5" in p.stderr and "version 1" in p.stderr
+
+
+def _doc_rows():
+    """(first cell, whole row) of every table row in docs/results-format.md."""
+    from conftest import SOURCE_DIR
+    rows = []
+    for line in (SOURCE_DIR / "docs" / "results-format.md").read_text().splitlines():
+        if line.startswith("| `"):
+            rows.append((line.split(" | ")[0], line))
+    return rows
+
+
+def _documented(rows, group, name, kind):
+    """Whether docs/results-format.md names `name` (kind "group", "dataset" or "attribute") in `group`:
+    a group by any row of its members; a dataset by its own row (`/group/name`) or the row of the
+    group's members (`/group/*`); a group's attribute in a row for the group (`/group` attrs, or its
+    members' row)."""
+    g = group.rstrip("/")
+    for first, row in rows:
+        if kind == "group" and (f"`{g}/{name}/" in first or f"`{g}/{name}`" in first):
+            return True
+        if kind == "dataset" and (f"`{g}/{name}`" in first or (f"`{g}/*`" in first and f"`{name}`" in row)):
+            return True
+        if kind == "attribute" and (f"`{group}` attr" in first or f"`{g}/*`" in first) and f"`{name}`" in row:
+            return True
+    return False
+
+
+@pytest.mark.parametrize("scene", ["scene1", "scene1-mesh"])
+def test_docs_name_every_group_dataset_and_attribute(scene, tmp_path):
+    """Every name a result holds (a mesh scene adds /scene/mesh_files) is in docs/results-format.md,
+    and every units attribute is one of the units it lists. The check is shown to fail on a name the
+    docs do not have."""
+    path = run_scene(tmp_path / f"{scene}.h5", scene, "--photons", "5000")
+    rows = _doc_rows()
+    missing, units = [], set()
+    with h5py.File(path) as f:
+        def visit(obj):
+            group = obj.name if isinstance(obj, h5py.Group) else obj.parent.name
+            for a in obj.attrs:
+                if a == "units":
+                    units.add(obj.attrs[a])
+                elif isinstance(obj, h5py.Group) and not _documented(rows, group, a, "attribute"):
+                    missing.append(f"{obj.name} attr {a}")
+                elif isinstance(obj, h5py.Dataset) and f"`{a}`" not in "".join(r for _, r in rows):
+                    missing.append(f"{obj.name} attr {a}")
+            kind = "group" if isinstance(obj, h5py.Group) else "dataset"
+            if obj.name != "/" and not _documented(rows, obj.parent.name, obj.name.rsplit("/", 1)[1], kind):
+                missing.append(obj.name)
+        visit(f)
+        f.visititems(lambda _, obj: visit(obj))
+    assert not missing, f"not in docs/results-format.md: {missing}"
+    assert units <= {"m", "m^2", "W", "W/m^2", "s", "1"}, units
+    assert not _documented(rows, "/leaves", "no_such_dataset", "dataset")
+    assert not _documented(rows, "/run", "no_such_attribute", "attribute")
+    assert not _documented(rows, "/", "no_such_group", "group")

@@ -100,8 +100,7 @@ void read_forest(const h5::Group& g, Forest& forest, NodeStatistics& st) {
   const auto patch = g.read<std::int32_t>("patch");
   const auto depth = g.read<std::uint8_t>("depth");
   const auto role = g.read<std::uint8_t>("role");
-  // Files from before triangle elements have no cell column: every node is a square.
-  const auto cell = g.exists("cell") ? g.read<std::uint8_t>("cell") : std::vector<std::uint8_t>(parent.size(), 0);
+  const auto cell = g.read<std::uint8_t>("cell");
   const auto ix = g.read<std::uint32_t>("ix");
   const auto iy = g.read<std::uint32_t>("iy");
   const auto start = g.read<std::uint64_t>("start_photon");
@@ -312,22 +311,14 @@ void write_settings(const h5::Group& run, const RunSettings& s) {
   }
 }
 
-// Settings written after some files of this format were: their value in files without them.
-constexpr std::pair<const char*, std::int64_t> kAbsentMeans[] = {{"min_depth", 0}};
-
 // The settings the run used, each checked as the scene file's would be: a damaged file is refused,
 // never run with a value no user could have given.
 void read_settings(const h5::Group& run, RunSettings& s) {
   for (const Setting& def : settings()) {
     const std::string name(def.name);
     SettingValue v = def.get(s);
-    if (!run.has_attr(name)) {
-      const auto legacy = std::find_if(std::begin(kAbsentMeans), std::end(kAbsentMeans),
-                                       [&](const auto& e) { return name == e.first; });
-      if (legacy != std::end(kAbsentMeans)) def.set(s, SettingValue(legacy->second));
-      else if (def.type != SettingType::stages) run.fail("missing attribute '" + name + "'");
-      continue;
-    }
+    if (def.type == SettingType::stages) continue;  // the /run/stages dataset, read with the criterion
+    if (!run.has_attr(name)) run.fail("missing attribute '" + name + "'");
     switch (def.type) {
       case SettingType::integer: v = run.attr_int(name); break;
       case SettingType::real: v = run.attr_double(name); break;

@@ -18,14 +18,17 @@ check "view keeps an existing page without --force (exit 2)" \
   bash -c "'$HMCRAD' view '$R' --out '$WORK/page' -q 2>/dev/null; [[ \$? -eq 2 ]]"
 
 # The render with the page's own exposure (the scene.js scale, in stops) and tone curve.
-stops=$($PY -c "import re,math,sys; print(math.log2(float(re.search(r'\"exposure_scale\":([0-9.eE+-]+)', open(sys.argv[1]).read()).group(1))))" "$WORK/page/scene.js")
+page_stops() {  # the page's exposure (its scene.js scale) in stops
+  $PY -c "import re,math,sys; print(math.log2(float(re.search(r'\"exposure_scale\":([0-9.eE+-]+)', open(sys.argv[1]).read()).group(1))))" "$1/scene.js"
+}
+stops=$(page_stops "$WORK/page")
 check "render of the same camera at the page's exposure ($stops stops)" \
   "$HMCRAD" render "$R" -o "$WORK/render.exr" --exposure "$stops" --spp 4 -q
 
-shot() {  # shot NAME QUERY: a 640 x 512 screenshot of the page with URL parameters QUERY
+shot() {  # shot NAME QUERY [PAGE]: a 640 x 512 screenshot of the page (default page/) with URL parameters QUERY
   "$CHROMIUM" --headless --no-sandbox --disable-gpu --use-gl=swiftshader --enable-unsafe-swiftshader \
     --hide-scrollbars --window-size=640,512 --virtual-time-budget=8000 --screenshot="$WORK/$1.png" \
-    "file://$WORK/page/index.html?ui=0&$2" >/dev/null 2>&1
+    "file://$WORK/${3:-page}/index.html?ui=0&$2" >/dev/null 2>&1
   test -s "$WORK/$1.png"
 }
 diff_png() {  # diff_png A B: mean absolute difference of 8-bit RGB values
@@ -96,4 +99,21 @@ se = [float(v) for v in re.search(r"standard error \(([^)]*)\)", shown).group(1)
 assert max(abs(a - b) / b for a, b in zip(e, r.leaves.irradiance[leaf])) < 1e-3, (e, r.leaves.irradiance[leaf])
 assert max(abs(a - b) / b for a, b in zip(se, r.leaves.irradiance_stderr[leaf])) < 1e-3
 EOF2
+
+# Triangle patches (scene2 as triangles; no glass, so the whole picture is compared): the page draws
+# triangle leaves as the render does. Same bound and reasons as above (measured 0.07 here).
+T=$WORK/tri.h5
+check "a scene2-triangles run" "$HMCRAD" run "$SRC/config/scene2-triangles.toml" --photons 100000 --out "$T" -q
+check "hmcrad view writes the page of triangle leaves" "$HMCRAD" view "$T" --out "$WORK/tri-page" -q
+check "render of triangle leaves at the page's exposure" \
+  "$HMCRAD" render "$T" -o "$WORK/tri-render.exr" --exposure "$(page_stops "$WORK/tri-page")" --spp 4 -q
+check "screenshot of triangle leaves from the scene camera" shot tri "mode=constant" tri-page
+tri=$(diff_png "$WORK/tri.png" "$WORK/tri-render.png")
+level=$($PY -c "import sys, matplotlib.image as im; print(f'{im.imread(sys.argv[1])[..., :3].mean() * 255:.1f}')" "$WORK/tri.png")
+check "(the triangle comparison can fail: the page is not blank, mean level $level > 20)" \
+  $PY -c "import sys; sys.exit(0 if $level > 20 else 1)"
+check "the triangle page matches its render: $tri < 1.5" $PY -c "import sys; sys.exit(0 if $tri < 1.5 else 1)"
+check "screenshot of triangle leaves interpolated" shot tri-interpolated "mode=interpolated" tri-page
+d=$(diff_png "$WORK/tri.png" "$WORK/tri-interpolated.png")
+check "interpolation changes the triangle picture (mean difference $d > 0.5)" $PY -c "import sys; sys.exit(0 if $d > 0.5 else 1)"
 finish
