@@ -3,14 +3,14 @@
 # npm packages of viewer/package.json (three.js, compiled into `hmcrad view`; with --test also the glTF
 # validator).
 # Usage: scripts/install-deps.sh [--test]   (--test adds what the test suite needs: Slurm, munge,
-# assimp's test models, chromium)
+# assimp's test models, chromium, pip and venv for `pip install ./python`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 packages=(cmake ninja-build g++ pkg-config libembree-dev libopenmpi-dev openmpi-bin libhdf5-dev hdf5-tools
           libopenexr-dev libcereal-dev libgtest-dev librandom123-dev libtomlplusplus-dev libcli11-dev libpng-dev
           libassimp-dev libssl-dev
           time python3-matplotlib python3-h5py python3-numpy python3-pytest help2man)
-if [[ "${1:-}" == "--test" ]]; then packages+=(slurm-wlm munge assimp-testmodels chromium); fi
+if [[ "${1:-}" == "--test" ]]; then packages+=(slurm-wlm munge assimp-testmodels chromium python3-venv python3-pip); fi
 # npm may come with a nodejs from elsewhere; Debian's only when there is none.
 command -v npm >/dev/null || packages+=(nodejs npm)
 

@@ -1,5 +1,6 @@
 # cmake --install into a temporary prefix: the program (with --version and its man page), the Python
-# package, and a tiny program built against the installed hmcrad::core; then the Debian package.
+# package (and pip install ./python), and a tiny program built against the installed hmcrad::core; then
+# the Debian package.
 # Run: bash tests/e2e/install.sh HMCRAD SOURCE_DIR (the build folder is the program's folder).
 source "$(dirname "$0")/lib/common.bash"
 BUILD=$(dirname "$HMCRAD")
@@ -16,6 +17,16 @@ check "the licence and the citation are installed" test -s "$PREFIX/share/doc/hm
 check "the installed Python package imports from the prefix alone" \
   env -C "$WORK" PYTHONPATH="$PREFIX/lib/python3/dist-packages" /usr/bin/python3 -c \
   "import hmcrad, sys; assert hmcrad.__file__.startswith('$PREFIX'), hmcrad.__file__; print(hmcrad.Result)"
+
+# pip install ./python (the README's other way), into a virtual environment that sees Debian's numpy
+# and h5py, offline (setuptools from Debian). From a copy, so the build leaves nothing in the checkout.
+cp -r "$SRC/python" "$WORK/python-src"
+check "a virtual environment with Debian's packages" /usr/bin/python3 -m venv --system-site-packages "$WORK/venv"
+check "pip install ./python into it" env -C "$WORK" "$WORK/venv/bin/pip" install -q --no-build-isolation --no-deps \
+  --no-index ./python-src
+rm -rf "$WORK/python-src"
+check "the pip-installed package imports from the environment" env -C "$WORK" "$WORK/venv/bin/python" -c \
+  "import hmcrad; assert hmcrad.__file__.startswith('$WORK/venv/'), hmcrad.__file__; print(hmcrad.Result)"
 
 # find_package(hmcrad) from the prefix; the comparison below must be able to fail, so it is checked
 # against a wrong expectation too.
