@@ -11,6 +11,7 @@ endif()
 
 option(HMCRAD_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(HMCRAD_TESTS "Build the GoogleTest suite" ON)
+option(HMCRAD_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(embree 3 REQUIRED)
@@ -26,8 +27,15 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 if(HMCRAD_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour stops the program (a test or fuzz run fails) instead of printing and going on.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(HMCRAD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HMCRAD_FUZZ needs clang (the sanitize preset sets it)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage for libFuzzer, in the library as well
 endif()
 
 # One library holds every concept (one .cpp per header); the executables are thin.
@@ -56,4 +64,7 @@ endforeach()
 if(HMCRAD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  if(HMCRAD_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
 endif()

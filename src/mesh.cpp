@@ -23,7 +23,6 @@
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
-#include <openssl/evp.h>
 
 #include <algorithm>
 #include <charconv>
@@ -37,6 +36,7 @@
 #include <memory>
 #include <sstream>
 
+#include "hmcrad/digest.hpp"
 #include "hmcrad/errors.hpp"
 
 namespace hmcrad {
@@ -333,25 +333,13 @@ MeshData read_mesh_file(const std::string& path, const MeshReadOptions& options)
 }
 
 std::string sha256_file(const std::string& path) {
-  // OpenSSL's SHA-256: a well-kept implementation (hardware-accelerated where the CPU has it) that is on
-  // every Debian machine; a digest of our own would be one more thing to test.
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read the mesh file: " + std::strerror(errno));
-  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
-  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) throw std::runtime_error("OpenSSL: cannot start SHA-256");
-  std::vector<char> buffer(1 << 16);
-  while (in) {
-    in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-    if (in.gcount() > 0) EVP_DigestUpdate(ctx.get(), buffer.data(), static_cast<std::size_t>(in.gcount()));
+  try {
+    return sha256_hex(in);
+  } catch (const std::runtime_error& e) {
+    throw InputError(path + ": cannot read the mesh file: " + e.what());
   }
-  if (in.bad()) throw InputError(path + ": cannot read the mesh file: read error");
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int size = 0;
-  EVP_DigestFinal_ex(ctx.get(), digest, &size);
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned i = 0; i < size; ++i) out += {hex[digest[i] >> 4], hex[digest[i] & 15]};
-  return out;
 }
 
 Vec3 Placement::apply(const Vec3& p) const {

@@ -10,6 +10,9 @@
 
 namespace hmcrad::h5 {
 
+// Calls an HDF5 close function with HDF5's error printing off (hmcrad reports errors itself).
+herr_t close_quietly(herr_t (*close)(hid_t), hid_t id);
+
 // Owns one HDF5 identifier and closes it with the right function.
 class Handle {
  public:
@@ -25,7 +28,7 @@ class Handle {
   void reset() { close(); }
   // Closes now and reports HDF5's verdict (a file's close writes what is still buffered).
   herr_t close() {
-    const herr_t r = id_ >= 0 && close_ ? close_(id_) : 0;
+    const herr_t r = id_ >= 0 && close_ ? close_quietly(close_, id_) : 0;
     id_ = -1;
     return r;
   }
@@ -61,7 +64,9 @@ class Group {
   const std::string& path() const { return path_; }
   const std::string& file() const { return file_; }
   [[noreturn]] void fail(const std::string& what) const;
-  // Closes the file (or group) now; throws when HDF5 could not write what it had buffered.
+  hsize_t file_size() const;  // bytes, of the file this group is in
+  // Writes what HDF5 has buffered to disk / closes the file now; both throw when HDF5 could not.
+  void flush() const;
   void close();
 
  private:
@@ -69,7 +74,9 @@ class Group {
   std::string path_, file_;
 };
 
-Group create_file(const std::string& path);  // truncates
+// Truncates. `userblock` bytes (0, or a power of two >= 512) are left free at the start of the file,
+// for the caller's own header; HDF5 ignores them.
+Group create_file(const std::string& path, hsize_t userblock = 0);
 Group open_file(const std::string& path);    // read-only; throws a clear error on a bad or truncated file
 
 }  // namespace hmcrad::h5
