@@ -1,13 +1,18 @@
 #include "hmcrad/io/results.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 #include "hmcrad/errors.hpp"
+#include "hmcrad/fault.hpp"
+#include "hmcrad/io/checksum.hpp"
 #include "hmcrad/io/h5.hpp"
+#include "hmcrad/provenance.hpp"
 #include "hmcrad/settings.hpp"
 #include "hmcrad/version.hpp"
 
@@ -18,6 +23,33 @@ Rgb node_irradiance(const Node& node, const Rgb& weight, const Scene& scene, std
   if (photons <= node.start_photon) return {};
   const double area = scene.patches[node.patch].shape.area() * node.area_fraction();
   return weight * (watts_per_weight / (double(photons - node.start_photon) * area));
+}
+
+std::vector<Vec3> leaf_corners(const Node& n, const Shape& shape) {
+  const double s0 = n.s0(), t0 = n.t0(), s1 = s0 + n.size(), t1 = t0 + n.size();
+  std::vector<std::pair<double, double>> st;
+  switch (n.cell) {
+    case Cell::square: st = {{s0, t0}, {s1, t0}, {s1, t1}, {s0, t1}}; break;
+    case Cell::triangle: st = {{s0, t0}, {s1, t0}, {s0, t1}}; break;
+    case Cell::triangle_flipped: st = {{s1, t1}, {s0, t1}, {s1, t0}}; break;
+  }
+  std::vector<Vec3> out;
+  for (auto [s, t] : st) out.push_back(shape.point(s, t));
+  return out;
+}
+
+Rgb node_irradiance_stderr(const Node& node, const Rgb& weight, const Rgb& weight_sq, const Scene& scene,
+                           std::uint64_t photons, double watts_per_weight) {
+  if (photons <= node.start_photon + 1) return {};
+  const double n = double(photons - node.start_photon);
+  const double scale = watts_per_weight / (scene.patches[node.patch].shape.area() * node.area_fraction());
+  Rgb out;
+  for (int c = 0; c < kChannels; ++c) {
+    const double mean = weight[c] / n;  // per photon
+    const double var = std::max(0.0, weight_sq[c] / n - mean * mean) * n / (n - 1);
+    out[c] = scale * std::sqrt(var / n);
+  }
+  return out;
 }
 
 namespace {
@@ -101,6 +133,76 @@ void read_forest(const h5::Group& g, Forest& forest, NodeStatistics& st) {
   }
 }
 
+std::vector<double> vec3_column(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(v.size() * 3);
+  for (const Vec3& p : v) out.insert(out.end(), {p.x, p.y, p.z});
+  return out;
+}
+
+// A shape's frame: origin, edge_u, edge_v (m), kind.
+struct Frames {
+  std::vector<Vec3> origin, edge_u, edge_v;
+  std::vector<std::uint8_t> kind;
+  std::vector<double> area;
+  std::vector<std::string> name;
+  void add(const std::string& n, const Shape& s) {
+    name.push_back(n);
+    origin.push_back(s.origin);
+    edge_u.push_back(s.edge_u);
+    edge_v.push_back(s.edge_v);
+    kind.push_back(std::uint8_t(s.kind));
+    area.push_back(s.area());
+  }
+  void write(const h5::Group& g) const {
+    g.write_strings("name", name);
+    g.write("kind", kind);
+    g.set_attr("kind_values", std::string("0 parallelogram (s, t in [0, 1]), 1 triangle (s, t >= 0, s + t <= 1)"));
+    for (auto [key, v] : {std::pair{"origin", &origin}, {"edge_u", &edge_u}, {"edge_v", &edge_v}}) {
+      g.write(key, vec3_column(*v), 3);
+      g.set_units(key, "m");
+    }
+    g.write("area", area);
+    g.set_units("area", "m^2");
+  }
+};
+
+// Per surface, in the order node and leaf `patch` indices refer to: what a reader needs to place
+// results in the world without the scene reader.
+void write_patches(const h5::Group& g, const Scene& scene) {
+  Frames f;
+  std::vector<double> rho;
+  for (const Patch& p : scene.patches) {
+    f.add(p.name, p.shape);
+    rho.insert(rho.end(), p.reflectance.c.begin(), p.reflectance.c.end());
+  }
+  f.write(g);
+  g.write("reflectance", rho, kChannels);
+  g.set_units("reflectance", "1");
+}
+
+void write_lights(const h5::Group& g, const Scene& scene) {
+  Frames f;
+  std::vector<double> power;
+  for (const Light& l : scene.lights) {
+    f.add(l.name, l.shape);
+    power.insert(power.end(), l.power.c.begin(), l.power.c.end());
+  }
+  f.write(g);
+  g.write("power", power, kChannels);
+  g.set_units("power", "W");
+}
+
+// Four rows per leaf; a triangular leaf leaves the fourth NaN.
+void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
+  const std::vector<Vec3> corners = leaf_corners(n, shape);
+  for (const Vec3& p : corners) out.insert(out.end(), {p.x, p.y, p.z});
+  if (corners.size() == 3) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    out.insert(out.end(), {nan, nan, nan});
+  }
+}
+
 // One tree per patch, each root the patch's shape: a file edited by hand (or a scene text that does not
 // match its forest) is refused rather than read as if triangles were squares.
 void check_forest_shapes(const std::string& path, const Scene& scene, const Forest& forest) {
@@ -120,15 +222,19 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   std::vector<Node> leaves;
   std::vector<std::int32_t> ids;
   std::vector<std::uint64_t> hits;
-  std::vector<Rgb> weight, irradiance, radiosity;
+  std::vector<Rgb> weight, irradiance, irradiance_stderr, radiosity, radiosity_stderr;
   for (NodeId id : state.forest.current_nodes()) {
     const Node n = state.forest.node(id);
+    const Rgb& rho = scene.patches[n.patch].reflectance;
     leaves.push_back(n);
     ids.push_back(id);
     hits.push_back(st.hits[id]);
     weight.push_back(st.weight[id]);
     irradiance.push_back(node_irradiance(n, st.weight[id], scene, state.photons_done, meta.watts_per_weight));
-    radiosity.push_back(scene.patches[n.patch].reflectance * irradiance.back());
+    irradiance_stderr.push_back(
+        node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, state.photons_done, meta.watts_per_weight));
+    radiosity.push_back(rho * irradiance.back());
+    radiosity_stderr.push_back(rho * irradiance_stderr.back());
   }
   g.write("node", ids);
   g.write("patch", column<std::int32_t>(leaves, [](const Node& n) { return n.patch; }));
@@ -136,13 +242,22 @@ void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, c
   std::vector<double> bounds;
   for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
   g.write("bounds", bounds, 4);
+  g.set_units("bounds", "1");
+  std::vector<double> corners;
+  for (const Node& n : leaves) append_corners(corners, n, scene.patches[n.patch].shape);
+  g.write("corners", corners, 3);  // (4 L, 3): leaf i's corners are rows 4i .. 4i+3
+  g.set_units("corners", "m");
   // The leaf's shape within its bounds (docs/results-format.md): 0 the square, 1 the triangle with corners
   // (s0,t0) (s1,t0) (s0,t1), 2 the triangle with corners (s1,t1) (s0,t1) (s1,t0).
   g.write("cell", column<std::uint8_t>(leaves, [](const Node& n) { return std::uint8_t(n.cell); }));
   g.write("hits", hits);
   g.write("weight", flatten(weight), kChannels);
+  g.set_units("weight", "1");
   g.write("irradiance", flatten(irradiance), kChannels);
+  g.write("irradiance_stderr", flatten(irradiance_stderr), kChannels);
   g.write("radiosity", flatten(radiosity), kChannels);
+  g.write("radiosity_stderr", flatten(radiosity_stderr), kChannels);
+  for (const char* name : {"irradiance", "irradiance_stderr", "radiosity", "radiosity_stderr"}) g.set_units(name, "W/m^2");
 }
 
 void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
@@ -158,6 +273,7 @@ void write_history(const h5::Group& g, const std::vector<EpochRecord>& h) {
   g.write("splits", col([](const EpochRecord& r) { return r.splits; }));
   g.write("error", col([](const EpochRecord& r) { return r.error; }));
   g.write("error_interpolated", col([](const EpochRecord& r) { return r.error_interpolated; }));
+  for (const char* name : {"error", "error_interpolated"}) g.set_units(name, "1");
 }
 
 std::vector<EpochRecord> read_history(const h5::Group& root) {
@@ -275,6 +391,8 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   run.set_attr("reference_noise", meta.reference_noise);
   write_stages(run, meta.criterion.stages);
 
+  write_patches(f.create_group("patches"), scene);
+  write_lights(f.create_group("lights"), scene);
   write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
@@ -297,6 +415,10 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   // What legitimately differs between equivalent runs: rank count, timings, program version.
   const h5::Group pv = f.create_group("provenance");
   pv.set_attr("program_version", std::string(kVersion));
+  pv.set_attr("source_revision", source_revision());
+  pv.set_attr("time_utc", utc_timestamp());
+  pv.set_attr("command_line", recorded_command_line());
+  pv.write_strings("hosts", meta.hosts);
   pv.set_attr("ranks", std::int64_t(meta.ranks));
   pv.set_attr("seconds", state.seconds);
   pv.set_attr("reduce_seconds", state.reduce_seconds);
@@ -307,6 +429,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   std::vector<double> seconds;
   for (const auto& r : state.history) seconds.push_back(r.seconds);
   pv.write("epoch_seconds", seconds);
+  pv.set_units("epoch_seconds", "s");
 }
 
 }  // namespace
@@ -316,10 +439,12 @@ void write_run_file(const std::string& path, bool checkpoint, const Scene& scene
   const std::string tmp = path + ".tmp";
   std::error_code ec;
   try {
-    h5::Group f = h5::create_file(tmp);
+    h5::Group f = h5::create_file(tmp, kChecksumBlock);
     write_contents(f, checkpoint, scene, meta, state);
-    if (H5Fflush(f.id(), H5F_SCOPE_GLOBAL) < 0) f.fail("cannot flush the file to disk (is the disk full?)");
+    f.flush();
     f.close();
+    write_checksum(tmp);
+    fault_point("write");  // fault tests hold here: written in full, not yet in place
   } catch (const std::exception& e) {
     // The file is closed here (end of the try block): remove the partial one; `path` is untouched.
     std::filesystem::remove(tmp, ec);
@@ -333,6 +458,11 @@ void write_run_file(const std::string& path, bool checkpoint, const Scene& scene
 }
 
 RunFile read_run_file(const std::string& path) {
+  verify_checksum(path);
+  return read_run_file_unverified(path);
+}
+
+RunFile read_run_file_unverified(const std::string& path) {
   try {
     const h5::Group f = h5::open_file(path);
     RunFile out;

@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (!f || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) std::abort();
   try {
-    (void)hmcrad::read_run_file(path);
+    (void)hmcrad::read_run_file_unverified(path);
   } catch (const hmcrad::InputError&) {
   }
   std::remove(path.c_str());

@@ -23,3 +23,16 @@ finish() {
 same_result() {
   h5diff -q --exclude-path /provenance "$1" "$2"
 }
+
+# Rewrites the checksum block of a result or checkpoint edited on purpose (docs/results-format.md,
+# "Checksum"), so that what hmcrad then refuses is the edit itself, not the changed bytes.
+reseal() {
+  /usr/bin/python3 - "$1" <<'PY'
+import hashlib, sys
+with open(sys.argv[1], "r+b") as f:
+    f.seek(512)
+    digest = hashlib.sha256(f.read()).hexdigest()
+    f.seek(0)
+    f.write(("hmcrad-sha256 " + digest + "\n").encode().ljust(512, b"\0"))
+PY
+}
