@@ -146,22 +146,40 @@ head -c 600 good.h5 > bad.h5; h5 "truncated to 600 bytes"
 cp good.csv bad.h5; h5 "a CSV file"
 for offset in 0 20 511 520 1000 $((size / 4)) $((size / 2)) $((size - 1)); do
   cp good.h5 bad.h5
-  printf '\xff' | dd of=bad.h5 bs=1 seek="$offset" conv=notrunc 2>/dev/null
-  h5 "byte $offset of $size set to 0xff"
+  /usr/bin/python3 -c "import sys; f = open('bad.h5', 'r+b'); f.seek($offset); b = f.read(1)[0]; f.seek($offset); f.write(bytes([b ^ 0xff]))"
+  h5 "byte $offset of $size inverted"
 done
 /usr/bin/python3 - <<'PY' 2>/dev/null && h5 "another program's HDF5 file"
 import h5py; h5py.File("bad.h5", "w").create_dataset("x", data=[1, 2, 3])
 PY
-for edit in "attrs['format_version'] = 99" "attrs['filetype'] = 'other'" "['run'].attrs['grid_depth'] = 40" \
-            "['run'].attrs['confidence'] = 5.0" "['run'].attrs['method'] = 'nonsense'" "['run'].attrs['max_nodes'] = 0"; do
-  # Edited with h5py from an unsealed copy (no checksum block), so the reader's own checks are what refuse it.
-  /usr/bin/python3 - "$edit" <<'PY' 2>/dev/null && h5 "edited: ${edit}"
-import sys, h5py, shutil
-src = h5py.File("good.h5", "r"); dst = h5py.File("bad.h5", "w")
-for k, v in src.attrs.items(): dst.attrs[k] = v
-for k in src: src.copy(k, dst)
-exec("dst" + sys.argv[1])
+# Edited in place with h5py and resealed (a new checksum block), so that what refuses them is the
+# reader's own checks of what it reads, not the checksum.
+reseal() {
+  /usr/bin/python3 - "$1" <<'PY'
+import hashlib, sys
+with open(sys.argv[1], "r+b") as f:
+    f.seek(512); digest = hashlib.sha256(f.read()).hexdigest(); f.seek(0)
+    f.write(("hmcrad-sha256 " + digest + "\n").encode().ljust(512, b"\0"))
 PY
+}
+for edit in "f.attrs['format_version'] = 99" "f.attrs['filetype'] = 'other'" "del f.attrs['filetype']" \
+            "del f['forest/parent']" "f['forest/parent'][1] = 100000" "f['forest/parent'][0] = 3" \
+            "f['forest/depth'][2] = 40" "f['forest/first_child'][0] = -7" "f['forest/patch'][0] = 99" \
+            "f['forest/role'][0] = 9" "f['forest/start_photon'][1] = 2**62" \
+            "d = f['forest/hits'][:]; del f['forest/hits']; f['forest/hits'] = d[:-1]" \
+            "f['run'].attrs['photons_done'] = 10**12" "f['run'].attrs['watts_per_weight'] = float('nan')" \
+            "f['run'].attrs['watts_per_weight'] = -1.0" "f['run'].attrs['photons_done'] = -5" \
+            "f['run'].attrs['method'] = 'nonsense'" "del f['scene/text']" \
+            "del f['scene/text']; f['scene/text'] = '[run'" \
+            "d = f['stats/exact'][:]; del f['stats/exact']; f['stats/exact'] = d[:-1]" \
+            "d = f['refine/report'][:]; del f['refine/report']; f['refine/report'] = d[:2]" \
+            "f['forest/cell'][0] = 200"; do
+  cp good.h5 bad.h5
+  /usr/bin/python3 -c "import h5py; f = h5py.File('bad.h5', 'r+'); exec(\"\"\"$edit\"\"\"); f.close()" 2>/dev/null &&
+    reseal bad.h5 && h5 "edited: $edit"
+done
+for found in "$SRC"/tests/fuzz/regressions/hdf5-files/*.h5; do  # damaged files the fuzzer found
+  cp "$found" bad.h5; h5 "found by fuzzing: $(basename "$found")"
 done
 try "hdf5: resume from a result, not a checkpoint" "$HMCRAD" run "$SRC/config/open-floor.toml" --out out.h5 -q --resume good.h5
 

@@ -241,7 +241,10 @@ struct Loop {
   void finish(const std::vector<std::uint64_t>& per_rank, int threads) const {
     write_run_file(options.out, false, scene, meta, state);
     std::error_code ec;
-    if (wrote_checkpoint) std::filesystem::remove(checkpoint_path, ec);  // superseded by the result
+    if (wrote_checkpoint) {  // superseded by the result, with what a killed writer of it left behind
+      std::filesystem::remove(checkpoint_path, ec);
+      std::filesystem::remove(checkpoint_path + ".tmp", ec);
+    }
     const TraceStats t = state.stats.totals();
     std::printf("hmcrad: wrote %s: %zu leaves, %zu nodes, %llu photons, %.2f s on %d rank(s)\n",
                 options.out.c_str(), state.forest.current_nodes().size(), state.forest.size(),

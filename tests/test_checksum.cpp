@@ -12,6 +12,7 @@
 #include "hmcrad/errors.hpp"
 #include "hmcrad/io/checksum.hpp"
 #include "hmcrad/io/h5.hpp"
+#include "hmcrad/io/results.hpp"
 
 namespace hmcrad {
 namespace {
@@ -82,6 +83,43 @@ TEST_F(ChecksumTest, AFileCutShortOrWithoutTheBlockIsRefused) {
   f.close();
   EXPECT_THROW(verify_checksum(plain), InputError);
   EXPECT_THROW(verify_checksum((dir_ / "missing.h5").string()), InputError);
+}
+
+}  // namespace
+}  // namespace hmcrad
+
+namespace hmcrad {
+namespace {
+
+// Raw-byte mutations of results found by fuzzing before every read was checked (tests/fuzz/README.md):
+// one whose damaged dataset shape claimed ~10^15 elements (the reader set the memory aside and ran for
+// minutes), one on which HDF5 1.10 itself reads freed memory. Both lack the checksum block and are
+// refused by it; the first is also refused by the shape check when read without the checksum.
+const std::string kFound = std::string(HMCRAD_SOURCE_DIR) + "/tests/fuzz/regressions/hdf5-files/";
+
+TEST(FuzzFound, DamagedFilesAreRefusedBeforeHdf5ReadsThem) {
+  for (const char* name : {"huge-dataset-shape.h5", "libhdf5-use-after-free.h5"}) {
+    try {
+      verify_checksum(kFound + name);
+      ADD_FAILURE() << name << " was not refused";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(FuzzFound, ADatasetLargerThanItsFileIsRefusedBeforeItsMemoryIsSetAside) {
+  // The file is of format version 1, which the reader now refuses first: its forest is read directly.
+  const h5::Group forest = h5::open_file(kFound + "huge-dataset-shape.h5").open_group("forest");
+  int refused = 0;
+  for (const char* name : {"depth", "role", "next_stage", "patch", "ix", "iy", "cell", "parent", "first_child"}) {
+    try {
+      (void)forest.read<std::uint8_t>(name);
+    } catch (const std::runtime_error& e) {
+      refused += std::string(e.what()).find("claims more elements than the file holds") != std::string::npos;
+    }
+  }
+  EXPECT_EQ(refused, 1);
 }
 
 }  // namespace

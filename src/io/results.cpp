@@ -493,6 +493,10 @@ RunFile read_run_file_unverified(const std::string& path) {
     RunState& st = out.state;
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
+    if (!(std::isfinite(out.meta.watts_per_weight) && out.meta.watts_per_weight > 0))
+      throw InputError(path + ": run/watts_per_weight is not a positive number (damaged file?)");
+    if (st.photons_done > out.scene.settings.photons)
+      throw InputError(path + ": run/photons_done exceeds run/photons (damaged file?)");
     read_forest(f.open_group("forest"), st.forest, st.statistics);
     check_forest_shapes(path, out.scene, st.forest);
     st.history = read_history(f);

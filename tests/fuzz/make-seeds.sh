@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Remakes the seed corpus of fuzz_run_file (tests/fuzz/corpus/run_file/) with a built program: a small
+# Remakes the seed files of fuzz_run_file (tests/fuzz/seeds/run_file/) with a built program: a small
 # result and a small checkpoint of open-floor, one uniform and one adaptive. Run it when the results
 # format changes, so that the fuzzer starts from files the reader accepts.
 #   tests/fuzz/make-seeds.sh [HMCRAD]
@@ -7,7 +7,7 @@ set -euo pipefail
 dir=$(cd "$(dirname "$0")" && pwd)
 hmcrad=$(realpath "${1:-$dir/../../build/release/hmcrad}")
 scene=$dir/../../config/open-floor.toml
-out=$dir/corpus/run_file
+out=$dir/seeds/run_file
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"

@@ -10,6 +10,8 @@ seconds=${HMCRAD_FUZZ_SECONDS:-60}
 work=$(mktemp -d /tmp/hmcrad-fuzz-"$name".XXXXXX)
 # Scene inputs name mesh files relative to the scene: the shipped config/ folder, with its meshes.
 export HMCRAD_FUZZ_SCENE_DIR="$dir/../../config"
+# The run-file target edits these results and checkpoints (its corpus holds edit lists, not files).
+export HMCRAD_FUZZ_RUN_SEEDS="$dir/seeds/run_file"
 # Leaks are not reported: HDF5 keeps what a refused file opened until the library closes.
 export ASAN_OPTIONS="detect_leaks=0:allocator_may_return_null=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:${UBSAN_OPTIONS:-}"
