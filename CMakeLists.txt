@@ -13,7 +13,7 @@ option(HMCRAD_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(HMCRAD_TESTS "Build the GoogleTest suite" ON)
 option(HMCRAD_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 
-find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(MPI REQUIRED COMPONENTS C)  # the C API only: no libmpi_cxx to load at start-up
 find_package(embree 3 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenEXR 3 REQUIRED)
@@ -48,7 +48,7 @@ target_include_directories(hmcrad_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE
                                               $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                               ${RANDOM123_INCLUDE_DIR})
-target_link_libraries(hmcrad_core PUBLIC MPI::MPI_CXX embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
+target_link_libraries(hmcrad_core PUBLIC MPI::MPI_C embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
                                          tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG assimp::assimp
                                          OpenSSL::Crypto)
 configure_file(${PROJECT_SOURCE_DIR}/include/hmcrad/version.hpp.in
