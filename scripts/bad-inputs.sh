@@ -23,6 +23,7 @@ try() {  # try "description" command... (expects exit 2 and a one-line message)
   timeout -k 5 60 "$@" >stdout.txt 2>stderr.txt
   local rc=$? verdict
   local first; first=$(grep -v '^$' stderr.txt | head -n 1 | cut -c1-150 | tr '|' '/')
+  first=${first//$SRC\//}  # paths relative to the source tree
   if [[ $rc -eq 124 || $rc -eq 137 ]]; then verdict=HANG; hangs=$((hangs + 1))
   elif [[ $rc -ge 128 ]] || grep -q "Sanitizer\|runtime error:" stderr.txt; then verdict=CRASH; crashes=$((crashes + 1))
   elif [[ $rc -eq 0 ]]; then verdict=ACCEPTED; silent=$((silent + 1))

@@ -11,6 +11,11 @@ out=$dir/seeds/run_file
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
+# Relative names only (they are stored in the files): the scene copied here, the program from PATH.
+cp "$scene" open-floor.toml
+scene=open-floor.toml
+PATH=$(dirname "$hmcrad"):$PATH
+hmcrad=hmcrad
 "$hmcrad" run "$scene" -q --photons 3000 --epoch-photons 1000 --max-depth 3 --out adaptive.h5
 "$hmcrad" run "$scene" -q --photons 2000 --method uniform --grid-depth 1 --out uniform.h5
 # A checkpoint: the run is held while writing its first one (include/hmcrad/fault.hpp), asked to stop,
