@@ -12,6 +12,7 @@ namespace {
 
 constexpr std::string_view kMagic = "hmcrad-sha256 ";
 constexpr std::size_t kHexDigits = 64;
+constexpr std::string_view kHdf5Signature = "\x89HDF\r\n\x1a\n";  // where HDF5 puts it without a user block
 
 std::string digest_after_block(std::istream& in, const std::string& path) {
   in.clear();
@@ -46,6 +47,11 @@ void verify_checksum(const std::string& path) {
   const bool well_formed = f.gcount() == std::streamsize(kChecksumBlock) && block.compare(0, kMagic.size(), kMagic) == 0 &&
                            block.find_first_not_of("0123456789abcdef", kMagic.size()) == end && block[end] == '\n' &&
                            block.find_first_not_of('\0', end + 1) == std::string::npos;
+  if (!well_formed && f.gcount() >= std::streamsize(kHdf5Signature.size()) &&
+      block.compare(0, kHdf5Signature.size(), kHdf5Signature) == 0)
+    throw InputError(path + ": an HDF5 file without hmcrad's checksum block: another program's, or an hmcrad result "
+                            "of format version 1 (before checksums), which this program does not read; recompute it "
+                            "from its scene");
   if (!well_formed)
     throw InputError(path + ": no valid hmcrad checksum block at its start (not an hmcrad result or checkpoint, "
                             "or its first bytes are damaged)");
