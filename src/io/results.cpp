@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "hmcrad/errors.hpp"
+#include "hmcrad/fault.hpp"
+#include "hmcrad/io/checksum.hpp"
 #include "hmcrad/io/h5.hpp"
 #include "hmcrad/provenance.hpp"
 #include "hmcrad/settings.hpp"
@@ -434,10 +436,12 @@ void write_run_file(const std::string& path, bool checkpoint, const Scene& scene
   const std::string tmp = path + ".tmp";
   std::error_code ec;
   try {
-    h5::Group f = h5::create_file(tmp);
+    h5::Group f = h5::create_file(tmp, kChecksumBlock);
     write_contents(f, checkpoint, scene, meta, state);
-    if (H5Fflush(f.id(), H5F_SCOPE_GLOBAL) < 0) f.fail("cannot flush the file to disk (is the disk full?)");
+    f.flush();
     f.close();
+    write_checksum(tmp);
+    fault_point("write");  // fault tests hold here: written in full, not yet in place
   } catch (const std::exception& e) {
     // The file is closed here (end of the try block): remove the partial one; `path` is untouched.
     std::filesystem::remove(tmp, ec);
@@ -451,6 +455,11 @@ void write_run_file(const std::string& path, bool checkpoint, const Scene& scene
 }
 
 RunFile read_run_file(const std::string& path) {
+  verify_checksum(path);
+  return read_run_file_unverified(path);
+}
+
+RunFile read_run_file_unverified(const std::string& path) {
   try {
     const h5::Group f = h5::open_file(path);
     RunFile out;
@@ -481,6 +490,10 @@ RunFile read_run_file(const std::string& path) {
     RunState& st = out.state;
     st.photons_done = std::uint64_t(run.attr_int("photons_done"));
     st.epochs_done = std::uint64_t(run.attr_int("epochs_done"));
+    if (!(std::isfinite(out.meta.watts_per_weight) && out.meta.watts_per_weight > 0))
+      throw InputError(path + ": run/watts_per_weight is not a positive number (damaged file?)");
+    if (st.photons_done > out.scene.settings.photons)
+      throw InputError(path + ": run/photons_done exceeds run/photons (damaged file?)");
     read_forest(f.open_group("forest"), st.forest, st.statistics);
     check_forest_shapes(path, out.scene, st.forest);
     st.history = read_history(f);

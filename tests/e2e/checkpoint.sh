@@ -113,6 +113,7 @@ set -e
 check "a resume with another stage table (another scene text) is refused" bash -c "test $rc -eq 2"
 cp c.checkpoint.h5 future.h5
 /usr/bin/python3 -c "import h5py; f = h5py.File('future.h5', 'r+'); f.attrs['format_version'] = 99"
+reseal future.h5
 set +e
 err=$("$HMCRAD" run "$scene" "${common[@]}" --out t.h5 --resume future.h5 2>&1 >/dev/null); rc=$?
 set -e

@@ -37,8 +37,11 @@ struct RunFile {
   RunState state;
 };
 
-// Throws InputError("FILE: ...") on a missing, truncated, foreign or newer-format file.
+// Throws InputError("FILE: ...") on a missing, truncated, damaged (checksum, io/checksum.hpp), foreign
+// or newer-format file.
 RunFile read_run_file(const std::string& path);
+// The same without the checksum: for the fuzzer, whose inputs must reach the reader's own checks.
+RunFile read_run_file_unverified(const std::string& path);
 
 // Per-node irradiance (W/m^2 per channel) from the node's summed weight over the photons it has seen;
 // radiosity = rho * E.
