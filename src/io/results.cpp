@@ -477,7 +477,11 @@ RunFile read_run_file_unverified(const std::string& path) {
     out.meta.criterion.retest = run.attr_int("retest_after_last_stage") != 0;
     std::size_t cols = 0;
     const auto table = run.read<double>("stages", &cols);
-    for (std::size_t i = 0; i + 1 < table.size(); i += 2) out.meta.criterion.stages.push_back({std::uint64_t(table[i]), table[i + 1]});
+    for (std::size_t i = 0; i + 1 < table.size(); i += 2) {
+      if (!(table[i] >= 0 && table[i] < 0x1p63))  // converted below: out of range is undefined
+        throw InputError(path + ": run/stages holds a hit count that is not a number from 0 to 2^63 (damaged file?)");
+      out.meta.criterion.stages.push_back({std::uint64_t(table[i]), table[i + 1]});
+    }
     out.meta.ranks = int(f.open_group("provenance").attr_int("ranks"));
     read_settings(run, out.scene.settings);
 

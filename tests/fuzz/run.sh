@@ -15,7 +15,7 @@ export HMCRAD_FUZZ_RUN_SEEDS="$dir/seeds/run_file"
 # Leaks are not reported: HDF5 keeps what a refused file opened until the library closes.
 export ASAN_OPTIONS="detect_leaks=0:allocator_may_return_null=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:${UBSAN_OPTIONS:-}"
-common=(-timeout=10 -rss_limit_mb=4096 -malloc_limit_mb=4096 -artifact_prefix="$work/")
+common=(-seed=1 -timeout=10 -rss_limit_mb=4096 -malloc_limit_mb=4096 -artifact_prefix="$work/")
 if compgen -G "$dir/regressions/$name/*" >/dev/null; then
   "$fuzzer" "${common[@]}" "$dir"/regressions/"$name"/*
 fi
