@@ -33,7 +33,7 @@ rank_pid() {
 no_processes_left() { ! pgrep -f "hmcrad run .*--out $1" >/dev/null; }
 
 mkdir small
-if ! mount -t tmpfs -o size=2600k tmpfs small 2>/dev/null; then echo "skip: cannot mount a tmpfs (needs root)"; exit 77; fi
+if ! mount -t tmpfs -o size=2600k tmpfs small 2>/dev/null; then echo "FAIL: cannot mount a tmpfs (run the suite as root, as CI does)"; exit 1; fi
 trap 'umount -l "$WORK/small" 2>/dev/null; rm -rf "$WORK"' EXIT
 fill() { dd if=/dev/zero of=small/filler bs=4k 2>/dev/null || true; }  # until the disk is full
 

@@ -5,8 +5,9 @@ source "$(dirname "$0")/lib/common.bash"
 
 PY=/usr/bin/python3
 if ! $PY -c 'import numpy, h5py, matplotlib' 2>/dev/null; then
-  echo "SKIP: $PY lacks numpy/h5py/matplotlib"
-  exit 77
+  # A failure, not a skip: scripts/install-deps.sh installs them, and a skipped test would pass unseen.
+  echo "FAIL: $PY lacks numpy/h5py/matplotlib: run scripts/install-deps.sh --test"
+  exit 1
 fi
 
 OUT=$WORK/study
