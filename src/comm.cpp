@@ -23,7 +23,15 @@ bool Comm::launched_by_mpi() {
 
 struct Comm::Window {
   MPI_Win win = MPI_WIN_NULL;
-  std::uint64_t* counter = nullptr;  // on the root
+  std::uint64_t* counter = nullptr;  // on the root: kCounters of them
+};
+
+// The size of the root's next broadcast, arriving through MPI_Ibcast. Every broadcast() sends its
+// size through MPI_Ibcast too: MPI matches a non-blocking collective only with non-blocking ones.
+struct Comm::Receipt {
+  MPI_Request request = MPI_REQUEST_NULL;
+  std::uint64_t size = 0;
+  bool started = false, arrived = false;
 };
 
 Comm::Comm() = default;
@@ -42,9 +50,10 @@ Comm::Comm(int* argc, char*** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
   if (size_ == 1) return;
   window_ = std::make_unique<Window>();
-  const MPI_Aint bytes = is_root() ? MPI_Aint(sizeof(std::uint64_t)) : 0;
+  receipt_ = std::make_unique<Receipt>();
+  const MPI_Aint bytes = is_root() ? MPI_Aint(kCounters * sizeof(std::uint64_t)) : 0;
   MPI_Win_allocate(bytes, sizeof(std::uint64_t), MPI_INFO_NULL, MPI_COMM_WORLD, &window_->counter, &window_->win);
-  if (is_root()) *window_->counter = 0;
+  if (is_root()) std::fill_n(window_->counter, kCounters, std::uint64_t(0));
   MPI_Barrier(MPI_COMM_WORLD);          // the counter is 0 before anyone reads it
   MPI_Win_lock_all(0, window_->win);  // one passive-target access epoch for the whole run
 }
@@ -60,23 +69,24 @@ Comm::~Comm() {
   if (!finalised) MPI_Finalize();
 }
 
-std::uint64_t Comm::fetch_add_counter(std::uint64_t n) const {
-  if (!window_) return local_counter_.fetch_add(n, std::memory_order_relaxed);
+std::uint64_t Comm::fetch_add_counter(int c, std::uint64_t n) const {
+  if (!window_) return local_counter_[c].fetch_add(n, std::memory_order_relaxed);
   const std::lock_guard<std::mutex> lock(mpi_mutex_);
   std::uint64_t before = 0;
-  MPI_Fetch_and_op(&n, &before, MPI_UINT64_T, 0, 0, MPI_SUM, window_->win);
+  MPI_Fetch_and_op(&n, &before, MPI_UINT64_T, 0, MPI_Aint(c), MPI_SUM, window_->win);
   MPI_Win_flush(0, window_->win);
   return before;
 }
 
-void Comm::reset_counter() const {
+void Comm::reset_counter(int c) const {
   if (!window_) {
-    local_counter_.store(0, std::memory_order_relaxed);
+    local_counter_[c].store(0, std::memory_order_relaxed);
     return;
   }
   const std::uint64_t zero = 0;
   std::uint64_t before = 0;
-  MPI_Fetch_and_op(&zero, &before, MPI_UINT64_T, 0, 0, MPI_REPLACE, window_->win);
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // the root's other threads may be taking chunks
+  MPI_Fetch_and_op(&zero, &before, MPI_UINT64_T, 0, MPI_Aint(c), MPI_REPLACE, window_->win);
   MPI_Win_flush(0, window_->win);
 }
 
@@ -128,11 +138,54 @@ void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
 }
 
 void Comm::broadcast(std::string& bytes) const {
-  std::uint64_t n = bytes.size();
-  if (size_ > 1) MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   if (size_ == 1) return;
-  bytes.resize(n);
+  if (!is_root()) {
+    start_receive();
+    bytes = finish_receive();
+    return;
+  }
+  std::uint64_t n = bytes.size();
+  MPI_Request request = MPI_REQUEST_NULL;
+  {
+    const std::lock_guard<std::mutex> lock(mpi_mutex_);
+    MPI_Ibcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD, &request);
+  }
+  // Waited for by testing under the lock: the root's other threads may be taking chunks meanwhile.
+  for (int done = 0; !done;) {
+    const std::lock_guard<std::mutex> lock(mpi_mutex_);
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+  }
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
   if (n > 0) MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+}
+
+void Comm::start_receive() const {
+  if (size_ == 1) return;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
+  *receipt_ = Receipt{};
+  receipt_->started = true;
+  MPI_Ibcast(&receipt_->size, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD, &receipt_->request);
+}
+
+bool Comm::received() const {
+  if (size_ == 1) return true;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
+  if (!receipt_->arrived) {
+    int done = 0;
+    MPI_Test(&receipt_->request, &done, MPI_STATUS_IGNORE);
+    receipt_->arrived = done != 0;
+  }
+  return receipt_->arrived;
+}
+
+std::string Comm::finish_receive() const {
+  if (size_ == 1) return {};
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
+  if (!receipt_->arrived) MPI_Wait(&receipt_->request, MPI_STATUS_IGNORE);
+  std::string bytes(receipt_->size, '\0');
+  if (!bytes.empty()) MPI_Bcast(bytes.data(), static_cast<int>(bytes.size()), MPI_CHAR, 0, MPI_COMM_WORLD);
+  receipt_->arrived = true;  // received() stays true (for threads still looking) until the next start
+  return bytes;
 }
 
 std::vector<std::string> Comm::gather_to_root(const std::string& text) const {

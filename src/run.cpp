@@ -4,6 +4,8 @@
 #include <sched.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -206,16 +208,24 @@ struct Loop {
     const SlowDown slow = test_slow_down(comm.rank());
     std::uint64_t traced = 0;  // photons this rank traced
     progress.update(state.photons_done, state.forest.current_count());
+    TracedAhead ahead;
+    // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
+    const auto epoch_last = [&](std::uint64_t first) {
+      return uniform && scene.settings.epoch_photons == 0 ? std::min(total, next_measure_point(first))
+                                                          : epoch_end(first, total, scene.settings.epoch_photons);
+    };
     while (state.photons_done < total) {
-      // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
-      const std::uint64_t end = uniform && scene.settings.epoch_photons == 0
-                                    ? std::min(total, next_measure_point(state.photons_done))
-                                    : epoch_end(state.photons_done, total, scene.settings.epoch_photons);
+      const std::uint64_t end = epoch_last(state.photons_done);
       tally.reset(state.forest.size());
       ExactStats stats;
-      traced += trace_epoch(comm, tracer, state.forest, {state.photons_done, end, threads, slow, &thread_tallies}, tally, stats);
-      const std::uint64_t splits =
-          close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion, scene.settings.max_nodes, end);
+      const EpochWork work{state.photons_done, end, threads, slow, &thread_tallies,
+                           int(state.epochs_done % Comm::kCounters), &ahead};
+      traced += trace_epoch(comm, tracer, state.forest, work, tally, stats);
+      // The next epoch, traced ahead while this one closes (none after the last).
+      const LookAhead next{&tracer, {end, end < total ? epoch_last(end) : end, threads, slow, nullptr,
+                                     int((state.epochs_done + 1) % Comm::kCounters), &ahead}};
+      const std::uint64_t splits = close_epoch(comm, state, tally, stats, uniform ? nullptr : &criterion,
+                                               scene.settings.max_nodes, end, &next);
       state.photons_done = end;
       ++state.epochs_done;
       state.seconds = seconds_before + std::chrono::duration<double>(Clock::now() - start).count() - measuring_seconds;
@@ -309,6 +319,110 @@ std::uint64_t chunk_size(std::uint64_t photons, std::uint64_t workers) {
 
 }  // namespace
 
+void TracedAhead::resize(int threads) {
+  hits.resize(std::size_t(threads));
+  stats.resize(std::size_t(threads));
+  photons.resize(std::size_t(threads), 0);
+  running.resize(std::size_t(threads));
+  rest.resize(std::size_t(threads), {0, 0});
+}
+
+void TracedAhead::join() {
+  for (std::thread& t : running)
+    if (t.joinable()) t.join();
+}
+
+void TracedAhead::clear() {
+  for (std::vector<Hit>& h : hits) h.clear();
+  for (ExactStats& s : stats) s = ExactStats{};
+  std::fill(photons.begin(), photons.end(), 0);
+  std::fill(rest.begin(), rest.end(), std::array<std::uint64_t, 2>{0, 0});
+}
+
+namespace {
+
+void trace_photons(const Tracer& tracer, std::uint64_t first, std::uint64_t last, auto& sink, ExactStats& stats) {
+  for (std::uint64_t i = first; i < last; ++i) {
+    TraceStats photon;
+    tracer.trace(i, sink, photon);
+    stats.add(photon);
+  }
+}
+
+// Takes chunks of `work`'s photons from its counter and traces them into `sink`, until the counter
+// runs out or `stop()` says to. Without `rest`, stop() is asked before each chunk; with it, every
+// kStopCheck photons too, and the part of the chunk not traced is left in `rest` (photons [first,
+// last) of the run), so that a rank tracing ahead answers the root's decision within a few photons.
+// Returns the photons traced.
+constexpr std::uint64_t kStopCheck = 64;
+template <class Sink, class Stop>
+std::uint64_t trace_chunks(const Comm& comm, const Tracer& tracer, const EpochWork& work, std::uint64_t chunk,
+                           Sink& sink, ExactStats& stats, Stop stop, std::array<std::uint64_t, 2>* rest = nullptr) {
+  const std::uint64_t photons = work.last - work.first;
+  std::uint64_t traced = 0;
+  while (!stop()) {
+    const std::uint64_t at = comm.fetch_add_counter(work.counter, chunk);
+    if (at >= photons) break;
+    const std::uint64_t end = std::min(photons, at + chunk);
+    if (work.slow.microseconds_per_photon > 0)
+      std::this_thread::sleep_for(
+          std::chrono::duration<double, std::micro>(work.slow.microseconds_per_photon * double(end - at)));
+    if (!rest) {
+      trace_photons(tracer, work.first + at, work.first + end, sink, stats);
+      traced += end - at;
+      continue;
+    }
+    for (std::uint64_t i = work.first + at; i < work.first + end; i += kStopCheck) {
+      const std::uint64_t last = std::min(work.first + end, i + kStopCheck);
+      trace_photons(tracer, i, last, sink, stats);
+      traced += last - i;
+      if (last < work.first + end && stop()) {
+        *rest = {last, work.first + end};
+        return traced;
+      }
+    }
+  }
+  return traced;
+}
+
+// Keeps a photon's hits for later (TracedAhead), up to a share of TracedAhead::kBytes.
+class KeepSink {
+ public:
+  explicit KeepSink(std::vector<Hit>& hits) : hits_(hits) {}
+  void record(const Hit& hit) { hits_.push_back(hit); }
+
+ private:
+  std::vector<Hit>& hits_;
+};
+
+// Traces the next epoch ahead (LookAhead) on threads [first_thread, threads) until `stop()`: thread 0,
+// if first_thread is 0, is the calling one and returns when it stops; the others are left running
+// in the TracedAhead (the next trace_epoch joins them). Each keeps its hits in its own buffer.
+template <class Stop>
+void trace_ahead(const Comm& comm, const LookAhead& ahead, int first_thread, Stop stop) {
+  const EpochWork work = ahead.next;
+  const Tracer& tracer = *ahead.tracer;
+  TracedAhead& into = *work.ahead;
+  const int threads = std::max(1, work.threads);
+  into.join();
+  into.resize(threads);
+  const std::uint64_t chunk = chunk_size(work.last - work.first, std::uint64_t(comm.size()) * std::uint64_t(threads));
+  const std::size_t cap = TracedAhead::kBytes / sizeof(Hit) / std::size_t(threads);
+  // Everything by value or owned by a caller that outlives the threads (comm, tracer, into).
+  const auto worker = [&comm, &tracer, &into, work, chunk, cap, stop](int t) {
+    enable_ftz_daz();
+    std::vector<Hit>& hits = into.hits[std::size_t(t)];
+    KeepSink sink(hits);
+    into.photons[std::size_t(t)] += trace_chunks(comm, tracer, work, chunk, sink, into.stats[std::size_t(t)],
+                                                 [&] { return hits.size() >= cap || stop(); },
+                                                 &into.rest[std::size_t(t)]);
+  };
+  for (int t = std::max(1, first_thread); t < threads; ++t) into.running[std::size_t(t)] = std::thread(worker, t);
+  if (first_thread == 0) worker(0);
+}
+
+}  // namespace
+
 std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& forest, const EpochWork& work,
                           EpochTally& tally, ExactStats& stats) {
   const std::uint64_t photons = work.last - work.first;
@@ -320,24 +434,21 @@ std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& 
   std::vector<ExactStats> thread_stats(std::size_t(threads - 1));
   std::vector<std::uint64_t> traced(std::size_t(threads), 0);
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
+  if (work.ahead) work.ahead->resize(threads);
   const auto worker = [&](int t, EpochTally& my_tally, ExactStats& my_stats) {
     try {
       enable_ftz_daz();  // per thread, as Embree asks
       TallySink sink(forest, my_tally);
-      for (;;) {
-        const std::uint64_t at = comm.fetch_add_counter(chunk);
-        if (at >= photons) break;
-        const std::uint64_t end = std::min(photons, at + chunk);
-        if (work.slow.microseconds_per_photon > 0)
-          std::this_thread::sleep_for(
-              std::chrono::duration<double, std::micro>(work.slow.microseconds_per_photon * double(end - at)));
-        for (std::uint64_t i = work.first + at; i < work.first + end; ++i) {
-          TraceStats photon;
-          tracer.trace(i, sink, photon);
-          my_stats.add(photon);
-        }
-        traced[std::size_t(t)] += end - at;
+      if (work.ahead) {  // what this thread traced ahead, counted in the structure it was traced for
+        if (std::thread& h = work.ahead->running[std::size_t(t)]; h.joinable()) h.join();
+        for (const Hit& hit : work.ahead->hits[std::size_t(t)]) sink.record(hit);
+        my_stats.merge(work.ahead->stats[std::size_t(t)]);
+        traced[std::size_t(t)] += work.ahead->photons[std::size_t(t)];
+        const auto [first, last] = work.ahead->rest[std::size_t(t)];  // the chunk it stopped in
+        trace_photons(tracer, first, last, sink, my_stats);
+        traced[std::size_t(t)] += last - first;
       }
+      traced[std::size_t(t)] += trace_chunks(comm, tracer, work, chunk, sink, my_stats, [] { return false; });
     } catch (...) {
       errors[std::size_t(t)] = std::current_exception();
     }
@@ -349,6 +460,10 @@ std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& 
   }
   worker(0, tally, stats);
   for (std::thread& th : pool) th.join();
+  if (work.ahead) {
+    work.ahead->join();  // (a worker that failed may not have)
+    work.ahead->clear();
+  }
   for (const std::exception_ptr& e : errors)
     if (e) std::rethrow_exception(e);
   // Exact integer sums: the order does not change them; thread order keeps it plain.
@@ -376,8 +491,10 @@ bool sparse_pays(std::uint64_t touched_over_ranks, std::size_t nodes) {
 }  // namespace
 
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
-                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now) {
+                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now,
+                          const LookAhead* ahead) {
   const auto t0 = Clock::now();
+  const bool look_ahead = ahead && ahead->next.ahead && ahead->next.last > ahead->next.first;
   std::vector<NodeId> touched = tally.touched();
   std::vector<std::uint64_t> energy = stats.data;
   if (!comm.is_root()) fault_point("reduce");  // fault tests hold a rank here to kill it mid-reduce
@@ -402,6 +519,11 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   const auto t1 = Clock::now();
   std::string bytes;
   if (comm.is_root()) {
+    if (look_ahead) {  // the root's other threads trace ahead while this one decides
+      ahead->next.ahead->stop = false;
+      TracedAhead* into = ahead->next.ahead;
+      trace_ahead(comm, *ahead, 1, [into] { return into->stop.load(std::memory_order_relaxed); });
+    }
     for (std::size_t i = 0; i < energy.size(); ++i) state.stats.data[i] += energy[i];
     state.statistics.add(state.forest, tally, touched);
     std::vector<NodeId> splits;
@@ -409,10 +531,19 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
       splits = decide_splits(state.forest, state.statistics, *criterion, photon_now, max_nodes, state.refine,
                              touched_current(state.forest, touched));
     bytes = serialise_splits(splits);
-    comm.reset_counter();  // every rank has stopped taking chunks (the reduce is done); none starts before the broadcast
+    // Every rank has stopped taking this epoch's chunks (the reduce is done); the epoch after next,
+    // the next to use this counter, starts only after the broadcast.
+    comm.reset_counter(state.epochs_done % Comm::kCounters);
+    if (look_ahead) ahead->next.ahead->stop = true;
   }
   const auto t2 = Clock::now();
-  comm.broadcast(bytes);
+  if (comm.is_root() || !look_ahead) {
+    comm.broadcast(bytes);
+  } else {  // this rank traces ahead until the decision arrives
+    comm.start_receive();
+    trace_ahead(comm, *ahead, 0, [&comm] { return comm.received(); });
+    bytes = comm.finish_receive();
+  }
   const std::vector<NodeId> splits = deserialise_splits(bytes);
   for (NodeId id : splits) {
     state.forest.split(id, photon_now);

@@ -2,6 +2,7 @@
 #include "hmcrad/statistics.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -100,18 +101,101 @@ void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const
 
 void NodeStatistics::add(const Forest& forest, const EpochTally& tally) { add(forest, tally, tally.touched()); }
 
+namespace {
+
+// One node's share of an epoch: its own tally row plus what its descendants' rows added to it. The
+// counts and weights stay exact integers (fixed point) on the way up; the moments change basis at
+// each level, so they travel as doubles.
+struct EpochSum {
+  std::uint64_t hits = 0;
+  std::uint64_t weight[kChannels] = {}, weight_sq[kChannels] = {};
+  Rgb moment[kBasis];
+};
+
+// Kept from epoch to epoch (fresh pages cost a page fault each, see keep_freed_memory); only the
+// entries of an epoch's ancestors are used, and cleared again. One per thread: the root adds on one
+// thread, tests may not.
+struct EpochSums {
+  std::vector<EpochSum> sum;
+  std::vector<std::uint8_t> queued;
+};
+EpochSums& epoch_sums(std::size_t nodes) {
+  thread_local EpochSums sums;
+  if (sums.sum.size() < nodes) {
+    sums.sum.resize(nodes);
+    sums.queued.resize(nodes, 0);
+  }
+  return sums;
+}
+
+// Adds one node's epoch sum (in fixed point: `hits`, `weight`, `weight_sq`; its moments in its own
+// basis) to its statistics and to its parent's epoch sum.
+template <class Fixed>
+void add_and_pass_up(NodeStatistics& st, const Forest& forest, NodeId id, std::uint64_t h, const Fixed& w_fixed,
+                     const Fixed& w2_fixed, const Rgb& m1, const Rgb& m2, EpochSums& sums) {
+  Rgb w, w2;
+  for (int c = 0; c < kChannels; ++c) {
+    w[c] = from_fixed(w_fixed[c]);
+    w2[c] = from_fixed(w2_fixed[c]);
+  }
+  st.hits[id] += h;
+  st.weight[id] += w;
+  st.weight_sq[id] += w2;
+  st.moment1[id] += m1;
+  st.moment2[id] += m2;
+  const NodeId parent = forest.parent(id);
+  if (parent == kNoNode) return;
+  EpochSum& up = sums.sum[parent];
+  up.hits += h;
+  for (int c = 0; c < kChannels; ++c) {
+    up.weight[c] += w_fixed[c];
+    up.weight_sq[c] += w2_fixed[c];
+  }
+  // The child's moments in the parent's basis (as in add(forest, id, ...) above).
+  const ChildBasisMap map = child_basis_map(forest.cell(parent), int(id - forest.first_child(parent)));
+  for (int k = 0; k < kBasis; ++k) up.moment[k] += w * map.offset[k] + m1 * map.scale[k][0] + m2 * map.scale[k][1];
+}
+
+}  // namespace
+
 void NodeStatistics::add(const Forest& forest, const EpochTally& tally, const std::vector<NodeId>& touched) {
+  // Adding each row to every ancestor in turn costs rows x depth, and most of it goes to the same few
+  // ancestors again and again. Instead each node's epoch sum is completed before its parent's, and
+  // added once. The tallied rows are deepest nodes: their sums are their rows. Their ancestors are
+  // visited in descending id order, which completes every child before its parent (a child's id is
+  // larger than its parent's: Forest checks first_child > id). The cost is the rows and their
+  // ancestors, not rows x depth.
+  EpochSums& sums = epoch_sums(forest.size());
+  std::vector<NodeId> ancestors;
   for (NodeId id : touched) {
     const std::uint64_t* f = tally.row(id);
     if (f[TallyFields::kHits] == 0) continue;
-    Rgb w, w2, m1, m2;
+    Rgb m1, m2;
     for (int c = 0; c < kChannels; ++c) {
-      w[c] = from_fixed(f[TallyFields::kWeight + c]);
-      w2[c] = from_fixed(f[TallyFields::kWeightSq + c]);
       m1[c] = from_fixed_signed(f[TallyFields::kMoment1 + c]);
       m2[c] = from_fixed_signed(f[TallyFields::kMoment2 + c]);
     }
-    add(forest, id, f[TallyFields::kHits], w, w2, m1, m2);
+    add_and_pass_up(*this, forest, id, f[TallyFields::kHits], f + TallyFields::kWeight, f + TallyFields::kWeightSq,
+                    m1, m2, sums);
+    // The ancestors not queued yet (the walk stops at the first one already queued).
+    for (NodeId a = forest.parent(id); a != kNoNode && !sums.queued[a]; a = forest.parent(a)) {
+      sums.queued[a] = 1;
+      ancestors.push_back(a);
+    }
+  }
+  const auto visit = [&](NodeId id) {
+    EpochSum& s = sums.sum[id];
+    add_and_pass_up(*this, forest, id, s.hits, s.weight, s.weight_sq, s.moment[0], s.moment[1], sums);
+    s = EpochSum{};
+    sums.queued[id] = 0;
+  };
+  // Sorting the list pays while it is short; a scan of the flags beats sorting a long one.
+  if (ancestors.size() * 16 < forest.size()) {
+    std::sort(ancestors.begin(), ancestors.end(), std::greater<NodeId>());
+    for (NodeId id : ancestors) visit(id);
+  } else {
+    for (auto id = static_cast<NodeId>(forest.size()); id-- > 0;)
+      if (sums.queued[id]) visit(id);
   }
 }
 

@@ -127,6 +127,54 @@ TEST(Moments, EveryAncestorHoldsTheDirectSumsOfItsBasis) {
   EXPECT_GT(largest, 10.0);
 }
 
+// An epoch's tally added in one pass up the forest (each node's epoch sum completed before its
+// parent's) gives what adding each row to every ancestor in turn gives: hits exactly, weights and
+// moments to rounding (1e-12 of their size; the pass sums weights in fixed point, the walk in doubles).
+// Three epochs, so that what one epoch leaves in the pass's scratch would show in the next.
+TEST(Moments, OnePassAddAgreesWithAddingEachRowUpTheTree) {
+  const Forest f = random_forest(8, 7, 200);
+  NodeStatistics pass, walk;
+  pass.resize(f.size());
+  walk.resize(f.size());
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int epoch = 0; epoch < 3; ++epoch) {
+    EpochTally tally;
+    tally.reset(f.size());
+    TallySink sink(f, tally);
+    for (int k = 0; k < 3000 + 4000 * epoch; ++k) {
+      const int patch = int(rng() % 2);
+      double s, t;
+      random_point(patch, rng, s, t);
+      if (epoch == 1) s *= 0.2;  // a corner only: most rows untouched
+      sink.record(Hit{patch, s, t, Rgb(u(rng), 0.5, 1.0)});
+    }
+    pass.add(f, tally, tally.touched());
+    const EpochTally& rows = tally;
+    for (NodeId id : tally.touched()) {
+      const std::uint64_t* r = rows.row(id);
+      Rgb w, w2, m1, m2;
+      for (int c = 0; c < kChannels; ++c) {
+        w[c] = from_fixed(r[TallyFields::kWeight + c]);
+        w2[c] = from_fixed(r[TallyFields::kWeightSq + c]);
+        m1[c] = from_fixed_signed(r[TallyFields::kMoment1 + c]);
+        m2[c] = from_fixed_signed(r[TallyFields::kMoment2 + c]);
+      }
+      walk.add(f, id, r[TallyFields::kHits], w, w2, m1, m2);
+    }
+  }
+  ASSERT_EQ(pass.hits, walk.hits);
+  EXPECT_GT(pass.hits[0], 1000u);
+  for (NodeId id = 0; id < NodeId(f.size()); ++id)
+    for (int c = 0; c < kChannels; ++c) {
+      const double scale = 1e-12 * std::max(1.0, double(walk.hits[id]));
+      ASSERT_NEAR(pass.weight[id][c], walk.weight[id][c], scale) << "node " << id;
+      ASSERT_NEAR(pass.weight_sq[id][c], walk.weight_sq[id][c], scale) << "node " << id;
+      ASSERT_NEAR(pass.moment1[id][c], walk.moment1[id][c], scale) << "node " << id;
+      ASSERT_NEAR(pass.moment2[id][c], walk.moment2[id][c], scale) << "node " << id;
+    }
+}
+
 // Tallies made by parts (threads, ranks) and merged are bit-identical to one tally: signed moments too.
 TEST(Moments, MergedTalliesAreExact) {
   const Forest f = random_forest(4, 6, 80);

@@ -29,14 +29,18 @@ class Comm {
   int size() const { return size_; }
   bool is_root() const { return rank_ == 0; }
 
-  // The epoch's photon counter, shared by every rank and thread: returns its value and adds n, so each
-  // caller gets the next chunk [value, value + n) of the epoch's photons and a faster rank simply takes
-  // more chunks (dynamic load balance). Over MPI a one-sided MPI_Fetch_and_op on a counter held by
-  // the root; callable from several threads of a rank at once (the calls are serialised).
-  std::uint64_t fetch_add_counter(std::uint64_t n) const;
-  // Sets the counter back to 0. Root only, and only while no rank can be using it: after the epoch's
-  // reduce (every rank has finished taking chunks) and before the broadcast that starts the next.
-  void reset_counter() const;
+  // The epochs' photon counters, shared by every rank and thread: returns counter `c`'s value and
+  // adds n, so each caller gets the next chunk [value, value + n) of the epoch's photons and a faster
+  // rank simply takes more chunks (dynamic load balance). Two counters, used by alternate epochs: a
+  // rank may take chunks of the next epoch (into its look-ahead, run.hpp) while the root still closes
+  // this one. Over MPI a one-sided MPI_Fetch_and_op on counters held by the root; callable from
+  // several threads of a rank at once (the calls are serialised).
+  static constexpr int kCounters = 2;
+  std::uint64_t fetch_add_counter(int c, std::uint64_t n) const;
+  // Sets counter `c` back to 0. Root only, and only while no rank can be using it: after the reduce
+  // of the epoch that used it (every rank has finished taking its chunks) and before the broadcast
+  // that lets any rank start the epoch after next, which uses it again.
+  void reset_counter(int c) const;
   // Every rank's value, in rank order, on the root (empty elsewhere).
   std::vector<std::uint64_t> gather(std::uint64_t value) const;
   // Every rank's vector, concatenated in rank order, on the root (empty elsewhere). The total must
@@ -49,6 +53,12 @@ class Comm {
   void reduce_sum_to_root(std::vector<std::uint64_t>& data) const;
   // Root's bytes to every rank (size first, then content).
   void broadcast(std::string& bytes) const;
+  // The receiving side of broadcast() in steps, so that a rank can work while the root prepares what
+  // it sends: start_receive(), then received() as often as it likes (true once the root has sent;
+  // callable from any thread), then finish_receive() for the bytes. Not on the root. One at a time.
+  void start_receive() const;
+  bool received() const;
+  std::string finish_receive() const;
   // Every rank's text, in rank order, on the root (empty elsewhere); collective.
   std::vector<std::string> gather_to_root(const std::string& text) const;
   // True on every rank if it is true on any rank (agreeing on a stop request at an epoch boundary).
@@ -60,9 +70,11 @@ class Comm {
  private:
   int rank_ = 0, size_ = 1;
   bool owns_mpi_ = false;  // this object initialised MPI, so it finalises it
-  struct Window;           // the counter's MPI window (several ranks only)
+  struct Window;           // the counters' MPI window (several ranks only)
   std::unique_ptr<Window> window_;
-  mutable std::atomic<std::uint64_t> local_counter_{0};  // the counter on one rank
+  struct Receipt;          // a broadcast being received (start_receive)
+  std::unique_ptr<Receipt> receipt_;
+  mutable std::atomic<std::uint64_t> local_counter_[kCounters] = {0, 0};  // the counters on one rank
   mutable std::mutex mpi_mutex_;                         // serialises the threads' MPI calls
 };
 

@@ -3,8 +3,11 @@
 // the ranks; every rank traces its share into a local tally of the current structure; the tallies are
 // summed exactly onto the root, which adds them to the forest, runs the criterion and broadcasts the
 // list of splits; every rank applies the same splits, so node ids agree everywhere.
+#include <array>
+#include <atomic>
 #include <cstdint>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hmcrad/comm.hpp"
@@ -39,6 +42,33 @@ struct SlowDown {
 };
 SlowDown test_slow_down(int rank);
 
+// Photons of an epoch traced before the forest they are tallied in exists: while a rank waits for
+// the root's decision (the other ranks; the root's other threads while its first thread decides), it
+// traces the next epoch's chunks and keeps their hits. A photon's path does not depend on the forest,
+// only where its hits are counted does, and the tallies are exact integer sums, so counting the kept
+// hits once the new structure has arrived gives the same result as tracing then (docs/performance.md,
+// "Overlap"). One buffer per thread; at most kBytes of hits in all, after which the rank waits.
+struct TracedAhead {
+  static constexpr std::size_t kBytes = std::size_t(32) << 20;
+  std::vector<std::vector<Hit>> hits;  // per thread
+  std::vector<ExactStats> stats;       // per thread
+  std::vector<std::uint64_t> photons;  // per thread, traced and kept
+  // Per thread, photons [first, last) of the chunk it was in when told to stop: taken, not traced.
+  std::vector<std::array<std::uint64_t, 2>> rest;
+  // The threads tracing ahead, by thread index: each may finish its last chunk after the decision
+  // has arrived, so the next epoch's thread t joins thread t's before it counts its hits.
+  std::vector<std::thread> running;
+  std::atomic<bool> stop{false};  // set by the root's first thread once it has decided
+
+  TracedAhead() = default;
+  TracedAhead(const TracedAhead&) = delete;
+  TracedAhead& operator=(const TracedAhead&) = delete;
+  ~TracedAhead() { join(); }
+  void resize(int threads);
+  void join();   // waits for every thread still tracing ahead
+  void clear();  // keeps the buffers' storage
+};
+
 // One rank's part of an epoch: photons [first, last) of the run, taken in chunks from the counter
 // every rank shares (Comm::fetch_add_counter), by `threads` threads sharing the forest and tracer.
 struct EpochWork {
@@ -48,20 +78,32 @@ struct EpochWork {
   // The other threads' tallies, kept from epoch to epoch so that their storage is reused (null: made
   // for this epoch alone).
   std::vector<EpochTally>* thread_tallies = nullptr;
+  int counter = 0;  // which of Comm's counters this epoch's chunks come from (epochs alternate)
+  // This epoch's photons already traced while the previous one closed (null: none); each thread
+  // counts its own buffer's hits first, and the buffers are cleared.
+  TracedAhead* ahead = nullptr;
 };
 
 // Traces this rank's chunks into `tally` (sized to the forest) and `stats`; each thread fills its own
 // tally, added in thread order (exact integers: the sum is the same for any ranks x threads). Returns
-// the photons this rank traced.
+// the photons this rank traced (those traced ahead included).
 std::uint64_t trace_epoch(const Comm& comm, const Tracer& tracer, const Forest& forest, const EpochWork& work,
                           EpochTally& tally, ExactStats& stats);
 
+// What close_epoch may trace while this rank waits: the next epoch (`next.ahead` receives it).
+struct LookAhead {
+  const Tracer* tracer = nullptr;
+  EpochWork next;
+};
+
 // Closes one epoch on every rank of `comm`: sums the tally and the energy bookkeeping exactly onto the
 // root, which adds them to its statistics and decides (criterion null: a uniform grid, no decisions);
-// the splits go to every rank, which applies them in the same order. Records the exchange's time and
-// bytes in `state`; `tally` is left unspecified. Returns the number of splits.
+// the splits go to every rank, which applies them in the same order. Meanwhile, with `ahead`, the
+// other ranks and the root's other threads trace the next epoch's photons (TracedAhead). Records the
+// exchange's time and bytes in `state`; `tally` is left unspecified. Returns the number of splits.
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
-                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now);
+                          const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now,
+                          const LookAhead* ahead = nullptr);
 
 // Makes the process's allocator keep freed memory instead of returning it to the kernel, so that the
 // per-epoch buffers of the forest's size do not fault their pages in again every epoch. run() calls
