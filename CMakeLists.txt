@@ -15,6 +15,11 @@ option(HMCRAD_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF
 
 find_package(MPI REQUIRED COMPONENTS C)  # the C API only: no libmpi_cxx to load at start-up
 find_package(embree 3 REQUIRED)
+# HDF5 is linked statically where the static library exists (Debian's libhdf5-dev ships it): the shared
+# one pulls in libcurl for its S3 driver, and with it 36 more libraries that every run spent start-up
+# time loading and relocating. --as-needed then keeps only the libraries the program calls.
+option(HMCRAD_STATIC_HDF5 "Link HDF5 statically (no libcurl and its dependencies at start-up)" ON)
+set(HDF5_USE_STATIC_LIBRARIES ${HMCRAD_STATIC_HDF5})
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenEXR 3 REQUIRED)
 find_package(cereal REQUIRED)
@@ -27,6 +32,7 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GNUInstallDirs)
 
 add_compile_options(-Wall -Wextra)
+add_link_options(LINKER:--as-needed)
 if(HMCRAD_SANITIZE)
   # Undefined behaviour stops the program (a test or fuzz run fails) instead of printing and going on.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
@@ -51,6 +57,10 @@ target_include_directories(hmcrad_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE
 target_link_libraries(hmcrad_core PUBLIC MPI::MPI_C embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
                                          tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG assimp::assimp
                                          OpenSSL::Crypto)
+if(HMCRAD_STATIC_HDF5)
+  # The static archive's own dependencies (szip, zlib, ...), which the imported target leaves out.
+  target_link_libraries(hmcrad_core PUBLIC ${HDF5_C_LIBRARIES})
+endif()
 configure_file(${PROJECT_SOURCE_DIR}/include/hmcrad/version.hpp.in
                ${PROJECT_BINARY_DIR}/generated/hmcrad/version.hpp @ONLY)
 # The source revision is taken at every build (not only at configure time); only src/provenance.cpp sees it.

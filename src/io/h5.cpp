@@ -1,5 +1,6 @@
 #include "hmcrad/io/h5.hpp"
 
+#include <algorithm>
 #include <optional>
 #include <stdexcept>
 #include <type_traits>
@@ -63,6 +64,17 @@ Handle string_type() {
   H5Tset_size(t.id(), H5T_VARIABLE);
   H5Tset_cset(t.id(), H5T_CSET_UTF8);
   return t;
+}
+
+// A transfer list whose conversion buffer fits `elements` variable-length strings. HDF5 1.10
+// allocates and zeroes its whole default conversion buffer (1 MiB) for every write that converts, as
+// variable-length strings do; for the results file's few short strings that zeroing was a seventh of
+// a 1-photon run.
+Handle string_transfer(hsize_t elements) {
+  Handle x(H5Pcreate(H5P_DATASET_XFER), H5Pclose);
+  const hsize_t bytes = std::max<hsize_t>(1024, elements * sizeof(hvl_t));
+  H5Pset_buffer(x.id(), bytes, nullptr, nullptr);
+  return x;
 }
 
 // Whether a dataset's or attribute's space holds one element: the scalar reads below read into room
@@ -183,7 +195,7 @@ void Group::write_string(const std::string& name, const std::string& text) const
   Handle space(H5Screate(H5S_SCALAR), H5Sclose);
   Handle set(H5Dcreate2(id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
   const char* p = text.c_str();
-  if (set.id() < 0 || H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p) < 0)
+  if (set.id() < 0 || H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, string_transfer(1).id(), &p) < 0)
     fail("cannot write string '" + name + "'");
 }
 
@@ -195,7 +207,8 @@ void Group::write_strings(const std::string& name, const std::vector<std::string
   Handle set(H5Dcreate2(id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
   std::vector<const char*> p;
   for (const std::string& t : texts) p.push_back(t.c_str());
-  if (set.id() < 0 || (!p.empty() && H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) < 0))
+  const Handle transfer = string_transfer(p.size());
+  if (set.id() < 0 || (!p.empty() && H5Dwrite(set.id(), type.id(), H5S_ALL, H5S_ALL, transfer.id(), p.data()) < 0))
     fail("cannot write strings '" + name + "'");
 }
 
