@@ -41,6 +41,21 @@ void random_point(int patch, std::mt19937_64& rng, double& s, double& t) {
   if (patch == 1 && s + t > 1) s = 1 - s, t = 1 - t;
 }
 
+// The tracer's inline rounding must give llround's integer for every value a moment can take, or
+// tallies would differ from those of earlier builds: ties of both signs, their neighbours one ulp
+// away, integers, and random values across the moments' range |x| <= 2^32.
+TEST(FixedPoint, RoundHalfAwayEqualsLlround) {
+  std::vector<double> ys = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0x1p32, -0x1p32, 0x1p51 + 0.5};
+  for (double k = -1000; k <= 1000; k += 1) {
+    for (double y : {k + 0.5, k - 0.5, k})
+      for (double z : {y, std::nextafter(y, 1e300), std::nextafter(y, -1e300)}) ys.push_back(z);
+  }
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-0x1p32, 0x1p32);
+  for (int i = 0; i < 1000000; ++i) ys.push_back(u(rng) * (i % 2 ? 1.0 : 0x1p-20));
+  for (double y : ys) ASSERT_EQ(round_half_away(y), std::llround(y)) << std::hexfloat << y;
+}
+
 TEST(Basis, ChildMapsReproduceTheParentBasis) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);

@@ -20,13 +20,24 @@ namespace hmcrad {
 
 inline constexpr double kFixedPointScale = 0x1p32;
 
+// std::llround, inline: to the nearest integer, halves away from zero, for |y| < 2^52. llround is a
+// library call, and the tracer makes six of these per hit. The conversion truncates towards zero, and
+// y - trunc(y) is exact in double, so the result equals llround's for every such y.
+inline std::int64_t round_half_away(double y) {
+  std::int64_t i = static_cast<std::int64_t>(y);
+  const double fraction = y - static_cast<double>(i);
+  if (fraction >= 0.5) ++i;
+  else if (fraction <= -0.5) --i;
+  return i;
+}
+
 inline std::uint64_t to_fixed(double w) { return static_cast<std::uint64_t>(w * kFixedPointScale + 0.5); }
 inline double from_fixed(std::uint64_t f) { return static_cast<double>(f) / kFixedPointScale; }
 // Signed values (the moments) in the same fields, two's complement: unsigned addition wraps exactly as
 // signed addition would, so sums over threads and ranks (MPI_UINT64_T sums) stay exact. |w phi| <= 1,
 // so 10^9 hits stay far from 2^63 / 2^32.
 inline std::uint64_t to_fixed_signed(double x) {
-  return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::llround(x * kFixedPointScale)));
+  return static_cast<std::uint64_t>(round_half_away(x * kFixedPointScale));
 }
 inline double from_fixed_signed(std::uint64_t f) { return static_cast<double>(static_cast<std::int64_t>(f)) / kFixedPointScale; }
 
