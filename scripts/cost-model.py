@@ -11,8 +11,13 @@ RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh wri
 and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, or fixed ones):
   trace_e    = S_e t_photon / P                    (S_e photons in the epoch, P ranks)
   reduce_e   = ceil(log2 P) (alpha + 56 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
-  serial_e   = c_node T_e                          (the root decides while the others wait)
-The predicted share is sum(reduce + serial) / sum(trace + reduce + serial). It is a model: it assumes
+  serial_e   = c_node T_e                          (the root adds the epoch and decides)
+While the root decides, the other ranks trace the next epoch ahead (run.hpp, TracedAhead), so of
+serial_e the run loses only the root's own share, serial_e / P, plus whatever is left of serial_e once
+the others have traced all of their share of the next epoch (S_e+1 t_photon / P):
+  exposed_e  = serial_e / P + (P - 1) / P max(0, serial_e - S_e+1 t_photon / P)
+(--no-overlap: exposed_e = serial_e, every other rank waits, as before the look-ahead).
+The predicted share is sum(reduce + exposed) / sum(trace + reduce + exposed). It is a model: it assumes
 every rank as fast as this machine's cores and a perfect load balance (the chunks give that). alpha and
 beta default to this machine's shared memory (bench_reduce); a cluster link has about 2 us and 10 GB/s.
 """
@@ -22,7 +27,7 @@ import math
 import h5py
 import numpy as np
 
-FIELDS_BYTES = 7 * 8  # TallyFields::kCount fixed-point fields of 8 bytes per node
+FIELDS_BYTES = 13 * 8  # TallyFields::kCount fixed-point fields of 8 bytes per node
 
 
 def measure_points():
@@ -66,6 +71,7 @@ def main():
     ap.add_argument("--alpha", type=float, default=8e-6, help="reduce latency per tree level, s")
     ap.add_argument("--beta", type=float, default=1.0e9, help="reduce bandwidth, bytes/s")
     ap.add_argument("--epoch-photons", type=float, default=0, help="fixed epochs (0: automatic)")
+    ap.add_argument("--no-overlap", action="store_true", help="the other ranks wait for the root's decision")
     a = ap.parse_args()
 
     with h5py.File(a.result, "r") as f:
@@ -84,11 +90,16 @@ def main():
           f"({forest[-1]:.3g} nodes at {total:.3g} photons), serial {c_node * 1e9:.1f} ns per node and epoch; "
           f"alpha {a.alpha * 1e6:.1f} us, beta {a.beta / 1e9:.2f} GB/s; {len(ends)} epochs "
           f"({'fixed ' + str(int(a.epoch_photons)) if a.epoch_photons else 'automatic'})")
-    print(f"{'ranks':>8} {'trace s':>10} {'reduce s':>10} {'serial s':>10} {'share':>7}  limited by")
+    print(f"{'ranks':>8} {'trace s':>10} {'reduce s':>10} {'exposed s':>10} {'share':>7}  limited by")
     for P in (int(x) for x in a.ranks.split(",")):
         trace = sizes.sum() * t_photon / P
         reduce = math.ceil(math.log2(P)) * (len(ends) * a.alpha + FIELDS_BYTES * forest.sum() / a.beta)
-        serial = c_node * forest.sum()
+        serial_e = c_node * forest
+        if a.no_overlap or P == 1:
+            serial = serial_e.sum()
+        else:
+            ahead = np.append(sizes[1:], 0) * t_photon / P  # each rank's share of the next epoch
+            serial = (serial_e / P + (P - 1) / P * np.maximum(0, serial_e - ahead)).sum()
         share = (reduce + serial) / (trace + reduce + serial)
         limit = "reduce bandwidth (beta)" if reduce > serial else "root's serial decision (c_node)"
         print(f"{P:>8} {trace:>10.3g} {reduce:>10.3g} {serial:>10.3g} {100 * share:>6.1f}%  {limit}")

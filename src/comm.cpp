@@ -41,7 +41,7 @@ Comm::Comm(int* argc, char*** argv) {
   MPI_Initialized(&initialised);
   if (!initialised && !launched_by_mpi()) return;  // one rank, no MPI
   if (!initialised) {
-    // Serialised: only the counter is used from several threads, behind mpi_mutex_.
+    // Serialised: every call goes through mpi_mutex_ (the counter and the look-ahead use MPI from several threads).
     int provided = 0;
     MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided);
     owns_mpi_ = true;
@@ -92,12 +92,14 @@ void Comm::reset_counter(int c) const {
 
 std::uint64_t Comm::sum(std::uint64_t value) const {
   std::uint64_t total = value;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   if (size_ > 1) MPI_Allreduce(&value, &total, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
   return total;
 }
 
 std::vector<std::uint64_t> Comm::gather_all(const std::vector<std::uint64_t>& mine) const {
   if (size_ == 1) return mine;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   const int n = static_cast<int>(mine.size());
   std::vector<int> counts(is_root() ? std::size_t(size_) : 0), offsets;
   MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
@@ -122,12 +124,14 @@ std::vector<std::uint64_t> Comm::gather(std::uint64_t value) const {
     out[0] = value;
     return out;
   }
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   MPI_Gather(&value, 1, MPI_UINT64_T, out.data(), 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   return out;
 }
 
 void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
   if (size_ == 1) return;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   // MPI counts are int: reduce in chunks so that very large forests still work.
   constexpr std::size_t kChunk = std::size_t(1) << 28;
   for (std::size_t first = 0; first < data.size(); first += kChunk) {
@@ -190,6 +194,7 @@ std::string Comm::finish_receive() const {
 
 std::vector<std::string> Comm::gather_to_root(const std::string& text) const {
   if (size_ == 1) return {text};
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   const int n = static_cast<int>(text.size());
   std::vector<int> sizes(is_root() ? size_ : 0), offsets(is_root() ? size_ : 0);
   MPI_Gather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
@@ -206,11 +211,13 @@ std::vector<std::string> Comm::gather_to_root(const std::string& text) const {
 
 bool Comm::any(bool flag) const {
   int local = flag ? 1 : 0, global = local;
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
   if (size_ > 1) MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
   return global != 0;
 }
 
 void Comm::barrier() const {
+  const std::lock_guard<std::mutex> lock(mpi_mutex_);
   if (size_ > 1) MPI_Barrier(MPI_COMM_WORLD);
 }
 

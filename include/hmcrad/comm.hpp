@@ -75,7 +75,7 @@ class Comm {
   struct Receipt;          // a broadcast being received (start_receive)
   std::unique_ptr<Receipt> receipt_;
   mutable std::atomic<std::uint64_t> local_counter_[kCounters] = {0, 0};  // the counters on one rank
-  mutable std::mutex mpi_mutex_;                         // serialises the threads' MPI calls
+  mutable std::mutex mpi_mutex_;  // serialises the threads' MPI calls: every MPI call takes it
 };
 
 }  // namespace hmcrad
