@@ -55,8 +55,21 @@ target_include_directories(hmcrad_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                               ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(hmcrad_core PUBLIC MPI::MPI_C embree hdf5::hdf5 OpenEXR::OpenEXR cereal::cereal
-                                         tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG assimp::assimp
-                                         OpenSSL::Crypto)
+                                         tomlplusplus::tomlplusplus CLI11::CLI11 PNG::PNG OpenSSL::Crypto
+                                         ${CMAKE_DL_LIBS})
+
+# The mesh importer (assimp) is a module of its own, loaded by read_mesh_file on first use (see
+# include/hmcrad/mesh_importer.hpp): runs without meshes never load assimp. It sits next to the program
+# in the build tree and in ${CMAKE_INSTALL_LIBDIR}/hmcrad when installed.
+add_library(hmcrad_assimp MODULE ${PROJECT_SOURCE_DIR}/src/importer/assimp_importer.cpp)
+set_target_properties(hmcrad_assimp PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
+                                               CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_include_directories(hmcrad_assimp PRIVATE ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(hmcrad_assimp PRIVATE assimp::assimp)
+add_dependencies(hmcrad_core hmcrad_assimp)  # whatever links the library can import meshes
+file(RELATIVE_PATH HMCRAD_IMPORTER_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/hmcrad)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mesh.cpp PROPERTIES
+                            COMPILE_DEFINITIONS HMCRAD_IMPORTER_FROM_BINDIR="${HMCRAD_IMPORTER_FROM_BINDIR}")
 if(HMCRAD_STATIC_HDF5)
   # The static archive's own dependencies (szip, zlib, ...), which the imported target leaves out.
   target_link_libraries(hmcrad_core PUBLIC ${HDF5_C_LIBRARIES})

@@ -4,6 +4,7 @@
 include(CMakePackageConfigHelpers)
 
 install(TARGETS hmcrad RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hmcrad_assimp LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hmcrad)  # the mesh importer
 install(TARGETS hmcrad_core EXPORT hmcradTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/hmcrad DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.hpp")

@@ -11,6 +11,9 @@ check "the installed program runs" test -x "$PREFIX/bin/hmcrad"
 version=$("$PREFIX/bin/hmcrad" --version)
 revision=$(git -C "$SRC" describe --always --tags 2>/dev/null || echo unknown)  # the build may add -dirty
 check "--version names the source revision ($version)" grep -qF "source revision $revision" <<<"$version"
+check "the installed program reads a mesh through its installed importer module" \
+  "$PREFIX/bin/hmcrad" run "$SRC/config/open-floor-mesh.toml" --photons 1000 --out "$WORK/mesh.h5" -q
+check "(the module is the installed one: none next to the program)" test ! -e "$PREFIX/bin/hmcrad_assimp.so" -a ! -e "$PREFIX/hmcrad_assimp.so"
 check "the man page is installed" test -s "$PREFIX/share/man/man1/hmcrad.1"
 check "the man page documents the commands" grep -q "export" "$PREFIX/share/man/man1/hmcrad.1"
 check "the licence and the citation are installed" test -s "$PREFIX/share/doc/hmcrad/LICENSE" -a -s "$PREFIX/share/doc/hmcrad/CITATION.cff"
@@ -48,5 +51,6 @@ if command -v dpkg-deb >/dev/null; then
   for f in ./usr/bin/hmcrad ./usr/share/man/man1/hmcrad.1 ./usr/lib/python3/dist-packages/hmcrad/result.py ./usr/include/hmcrad/scene.hpp; do
     check "the .deb holds $f" grep -qF " $f" <<<"$contents"
   done
+  check "the .deb holds the mesh importer module" grep -qE " ./usr/lib/.*hmcrad/hmcrad_assimp.so" <<<"$contents"
 fi
 finish

@@ -8,6 +8,16 @@ source "$(dirname "$0")/lib/common.bash"
 cd "$WORK"
 photons=${HMCRAD_E2E_PHOTONS:-2000000}
 
+# ---- the importer module: loaded only for meshes --------------------------------------------------
+check "the program does not link assimp (its mesh importer is a module)" bash -c "! ldd '$HMCRAD' | grep -q libassimp"
+check "a scene without meshes runs without the importer module" \
+  env HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/open-floor.toml" --photons 1000 --out nomesh.h5 -q
+HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/open-floor-mesh.toml" --photons 1000 \
+  --out nomodule.h5 -q 2> nomodule.err && rc=0 || rc=$?
+check "a mesh scene without the module exits 2" test "$rc" -eq 2
+check "and says what is missing and how to fix it" grep -q "cannot load the mesh importer hmcrad_assimp.so.*HMCRAD_IMPORTER names /nonexistent.*set HMCRAD_IMPORTER" nomodule.err
+check "and writes nothing" test ! -e nomodule.h5
+
 # ---- tessellation invariance --------------------------------------------------------------------
 # The floor of config/open-floor-mesh.toml as a 100 x 100 grid of quads, two triangles each, facing +y.
 python3 - <<'EOF'
