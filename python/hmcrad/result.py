@@ -13,6 +13,9 @@ RESULT_FILETYPE = "hmcrad-result"
 CHECKPOINT_FILETYPE = "hmcrad-checkpoint"
 FORMAT_VERSION = 2
 PARALLELOGRAM, TRIANGLE = 0, 1  # /patches/kind
+INTERIOR = 0  # /forest/role: 0 interior, 1 current (a leaf), 2 preview
+KMAX_TREE_DEPTH = 30  # the descent's integer coordinates: s, t in units of 2^-30 (quadtree.hpp)
+PROBE_TOLERANCE = 1e-4  # m: how far off a patch's plane and edges a probed point may lie (probe.hpp)
 
 
 class FormatError(ValueError):
@@ -72,6 +75,18 @@ class Lights:
     edge_v: np.ndarray  # (N, 3) m
     area: np.ndarray    # (N,) m^2
     power: np.ndarray   # (N, 3) W
+
+    def __len__(self) -> int:
+        return len(self.name)
+
+
+@dataclass(frozen=True)
+class Spheres:
+    """The clear smooth dielectric (glass) spheres: they refract and reflect light, and hold no tallies."""
+    name: list[str]
+    centre: np.ndarray  # (S, 3) m
+    radius: np.ndarray  # (S,) m
+    ior: np.ndarray     # (S,) index of refraction
 
     def __len__(self) -> int:
         return len(self.name)
@@ -159,6 +174,12 @@ class Result:
             g = f["lights"]
             self.lights = Lights(name=[_text(n) for n in g["name"][()]],
                                  **{k: g[k][()] for k in Lights.__dataclass_fields__ if k != "name"})
+            # None: a version 2 file written before /spheres was added (docs/results-format.md, "Versions").
+            self.spheres = None
+            if "spheres" in f:
+                g = f["spheres"]
+                self.spheres = Spheres(name=[_text(n) for n in g["name"][()]], centre=g["centre"][()].reshape(-1, 3),
+                                       radius=g["radius"][()], ior=g["ior"][()])
             lv = f["leaves"]
             fields = {k: lv[k][()] for k in Leaves.__dataclass_fields__ if k != "corners"}
             self.leaves = Leaves(corners=lv["corners"][()].reshape(-1, 4, 3), **fields)
@@ -166,7 +187,7 @@ class Result:
             self.history = {k: h[k][()] for k in h} if "photons" in h else {}
             if self.history:
                 self.history["seconds"] = f["provenance/epoch_seconds"][()]
-            self.units = {f"{g}/{k}": _text(d.attrs["units"]) for g in ("patches", "leaves", "history")
+            self.units = {f"{g}/{k}": _text(d.attrs["units"]) for g in ("patches", "lights", "spheres", "leaves", "history") if g in f
                           for k, d in f[g].items() if "units" in d.attrs}
 
     @property
@@ -194,43 +215,153 @@ class Result:
         return Mesh(vertices=vertices[used], triangles=remap[triangles], radiosity=np.repeat(lv.radiosity, 4, 0)[used],
                     irradiance=np.repeat(lv.irradiance, 4, 0)[used], leaf=leaf, patch=lv.patch[leaf])
 
-    def locate(self, points, patches=None, tolerance: float = 1e-6):
-        """Where world points (N, 3) lie: (patch (N,), st (N, 2)). A point lies on a patch when it is within
-        `tolerance` m of its plane and inside its shape; -1 and NaN where on none of `patches` (default
-        all; the first in order wins where surfaces meet)."""
+    def locate(self, points, patches=None, tolerance: float = PROBE_TOLERANCE):
+        """Where world points (N, 3) lie, by `hmcrad probe`'s rule (src/probe.cpp, find_patch): (patch (N,),
+        st (N, 2)). A point lies on a patch within `tolerance` m of its plane and of its edges; among
+        those, the nearest plane wins, then the front side, then the lower index; (s, t) is then clamped
+        onto the patch. -1 and NaN where on none of `patches` (default all)."""
         pts = np.atleast_2d(np.asarray(points, float))
-        st = self._patch_coordinates(pts)  # (N, P, 3): s, t, height
-        s, t, h = st[..., 0], st[..., 1], st[..., 2]
-        e = 1e-9
-        inside = (s >= -e) & (t >= -e) & (np.abs(h) <= tolerance)
-        tri = self.patches.kind == TRIANGLE
-        inside &= np.where(tri[None, :], s + t <= 1 + e, (s <= 1 + e) & (t <= 1 + e))
-        if patches is not None:
-            allowed = np.zeros(len(self.patches), bool)
-            allowed[list(patches)] = True
-            inside &= allowed[None, :]
-        patch = np.where(inside.any(axis=1), np.argmax(inside, axis=1), -1)
-        rows = np.arange(len(pts))
+        patch = np.full(len(pts), -1)
         out = np.full((len(pts), 2), np.nan)
-        on = patch >= 0
-        out[on] = st[rows[on], patch[on], :2]
+        chunk = max(1, (1 << 21) // max(1, len(self.patches)))  # bounds the (points x patches) work arrays
+        for i in range(0, len(pts), chunk):
+            patch[i:i + chunk], out[i:i + chunk] = self._locate_chunk(pts[i:i + chunk], patches, tolerance)
         return patch, out
 
-    def probe(self, points, tolerance: float = 1e-6) -> Probe:
-        """The constant (per-leaf) values at world points (N, 3): each point's patch as `locate` finds it,
-        and the leaf whose corners enclose it."""
+    def _locate_chunk(self, pts, patches, tolerance):
+        P = self.patches
+        u, v = P.edge_u, P.edge_v
+        nrm = P.normal()
+        r = pts[:, None, :] - P.origin[None]
+        dist = np.einsum("npj,pj->np", r, nrm)
+        # (s, t): the Gram system of the two edges, as the program solves it
+        a, b, c = (u * u).sum(1), (u * v).sum(1), (v * v).sum(1)
+        ru, rv = np.einsum("npj,pj->np", r, u), np.einsum("npj,pj->np", r, v)
+        det = a * c - b * b
+        s, t = (c * ru - b * rv) / det, (a * rv - b * ru) / det
+        es, et = tolerance / np.sqrt(a), tolerance / np.sqrt(c)
+        ok = (np.abs(dist) <= tolerance) & (s >= -es) & (s <= 1 + es) & (t >= -et) & (t <= 1 + et)
+        tri = P.kind == TRIANGLE
+        ok &= ~tri[None] | (s + t <= 1 + es + et)
+        if patches is not None:
+            allowed = np.zeros(len(P), bool)
+            allowed[list(patches)] = True
+            ok &= allowed[None]
+        # nearest plane, then front side, then lowest index: lexicographic keys, argmin takes the first
+        key = np.where(ok, np.abs(dist), np.inf)
+        best_d = key.min(axis=1, keepdims=True)
+        tie = ok & (key == best_d)
+        pref = np.where(tie, np.where(dist >= 0, 0, 1), 2)
+        first = np.argmin(pref, axis=1)
+        rows = np.arange(len(pts))
+        found = ok[rows, first]
+        patch = np.where(found, first, -1)
+        ss, tt = np.clip(np.nan_to_num(s[rows, first]), 0, 1), np.clip(np.nan_to_num(t[rows, first]), 0, 1)
+        fold = found & tri[first] & (ss + tt > 1)  # Shape::clamp: onto the hypotenuse
+        k = 1 / np.where(fold, ss + tt, 1)
+        ss = np.where(fold, ss * k, ss)
+        tt = np.where(fold, 1 - ss, tt)
+        st = np.where(found[:, None], np.stack([ss, tt], axis=1), np.nan)
+        return patch, st
+
+    def probe(self, points, tolerance: float = PROBE_TOLERANCE) -> Probe:
+        """The constant (per-leaf) values at world points (N, 3), as `hmcrad probe` gives them: each
+        point's patch as `locate` finds it, then its leaf by descending the forest, all points at once."""
         patch, st = self.locate(points, tolerance=tolerance)
-        n = len(patch)
-        leaf = np.full(n, -1)
-        for i in np.flatnonzero(patch >= 0):
-            leaf[i] = self._leaf_at(int(patch[i]), st[i, 0], st[i, 1])
+        leaf = np.full(len(patch), -1)
+        on = patch >= 0
+        leaf[on] = self.leaf_at(patch[on], st[on, 0], st[on, 1])
         ok = leaf >= 0
+
         def take(a):
-            out = np.full((n, 3), np.nan)
+            out = np.full((len(patch), 3), np.nan)
             out[ok] = a[leaf[ok]]
             return out
         return Probe(patch=patch, leaf=leaf, irradiance=take(self.leaves.irradiance),
                      irradiance_stderr=take(self.leaves.irradiance_stderr), radiosity=take(self.leaves.radiosity))
+
+    def leaf_at(self, patch, s, t) -> np.ndarray:
+        """The leaf (index into `leaves`) holding each (patch, s, t), arrays of one length: the program's
+        descent (include/hmcrad/quadtree.hpp, `descend`) from each patch's root through the interior
+        nodes, in the same 2^-30 integer coordinates, so a point on an edge between leaves goes where
+        the program sends it."""
+        first_child, role, cell, root_of_patch, leaf_of_node = self._forest()
+        patch = np.asarray(patch, np.int64)
+        one = np.int64(1) << KMAX_TREE_DEPTH
+
+        def fixed(x):
+            x = np.asarray(x, float)
+            f = np.where(x >= 1.0, one, np.floor(np.where(x >= 0, x, 0) * float(one))).astype(np.int64)
+            return np.where(x >= 0, f, 0)  # also NaN
+        S, T = fixed(s), fixed(t)
+        node = root_of_patch[patch]
+        square = cell[node] == 0
+        S = np.where(square, np.minimum(S, one - 1), S)
+        T = np.where(square, np.minimum(T, one - 1), np.minimum(T, one - S))
+        for level in range(KMAX_TREE_DEPTH):
+            go = role[node] == INTERIOR
+            if not go.any():
+                break
+            bit = KMAX_TREE_DEPTH - 1 - level
+            h = np.int64(1) << bit
+            quad = ((S >> bit) & 1) | (((T >> bit) & 1) << 1)
+            c1, c2 = S >= h, T >= h
+            c0 = S + T < h
+            tri_child = np.where(c1, 1, np.where(c2, 2, np.where(c0, 0, 3)))
+            tri_go = go & ~square
+            S_new = np.where(c1, S - h, np.where(c2, S, np.where(c0, S, h - S)))
+            T_new = np.where(c1, T, np.where(c2, T - h, np.where(c0, T, h - T)))
+            S, T = np.where(tri_go, S_new, S), np.where(tri_go, T_new, T)
+            child = np.where(square, quad, tri_child)
+            node = np.where(go, first_child[node] + child, node)
+        return leaf_of_node[node]
+
+    def _forest(self):
+        """The forest arrays the descent needs, read once: first_child, role, cell, each patch's root,
+        and each node's row in /leaves (-1 if it is not a leaf)."""
+        if getattr(self, "_forest_cache", None) is None:
+            with h5py.File(self.path, "r") as f:
+                g = f["forest"]
+                first_child, role, cell = (g[k][()].astype(np.int64) for k in ("first_child", "role", "cell"))
+                parent, patch = g["parent"][()], g["patch"][()]
+            roots = np.flatnonzero(parent < 0)
+            root_of_patch = np.full(len(self.patches), -1, np.int64)
+            root_of_patch[patch[roots]] = roots
+            leaf_of_node = np.full(len(first_child), -1, np.int64)
+            leaf_of_node[self.leaves.node] = np.arange(len(self.leaves))
+            object.__setattr__(self, "_forest_cache", (first_child, role, cell, root_of_patch, leaf_of_node))
+        return self._forest_cache
+
+    def cast(self, origins, directions, exclude=()):
+        """The first patch each ray origin + l direction (l > 0) meets, from either side: (patch (N,),
+        st (N, 2), l (N,)); -1, NaN and inf where a ray meets none. Patches in `exclude` are skipped;
+        spheres and lights are not obstacles."""
+        o = np.atleast_2d(np.asarray(origins, float))
+        d = np.broadcast_to(np.atleast_2d(np.asarray(directions, float)), o.shape)
+        P = self.patches
+        n, p = len(o), len(P)
+        # origin + s edge_u + t edge_v = o + l d, solved for (s, t, l) per ray and patch
+        m = np.empty((n, p, 3, 3))
+        m[:, :, :, 0] = P.edge_u[None]
+        m[:, :, :, 1] = P.edge_v[None]
+        m[:, :, :, 2] = -d[:, None, :]
+        det = np.linalg.det(m)
+        scale = np.linalg.norm(np.cross(P.edge_u, P.edge_v), axis=1)[None] * np.linalg.norm(d, axis=1)[:, None]
+        parallel = np.abs(det) <= 1e-12 * scale
+        m[parallel] = np.eye(3)
+        stl = np.linalg.solve(m, (o[:, None, :] - P.origin[None])[..., None])[..., 0]
+        s, t, dist = stl[..., 0], stl[..., 1], stl[..., 2]
+        e = 1e-9
+        tri = (P.kind == TRIANGLE)[None]
+        hit = ~parallel & (dist > e) & (s >= -e) & (t >= -e) & np.where(tri, s + t <= 1 + e, (s <= 1 + e) & (t <= 1 + e))
+        hit[:, list(exclude)] = False
+        dist = np.where(hit, dist, np.inf)
+        first = np.argmin(dist, axis=1)
+        rows = np.arange(n)
+        found = np.isfinite(dist[rows, first])
+        patch = np.where(found, first, -1)
+        st = np.where(found[:, None], stl[rows, first, :2], np.nan)
+        return patch, st, dist[rows, first]
 
     def _patch_coordinates(self, pts: np.ndarray) -> np.ndarray:
         """(s, t, signed height) of every point against every patch frame."""
@@ -240,25 +371,6 @@ class Result:
         inv = np.linalg.inv(frame)
         d = pts[:, None, :] - P.origin[None, :, :]
         return np.einsum("pij,npj->npi", inv, d)
-
-    def _leaf_at(self, patch: int, s: float, t: float) -> int:
-        """The leaf of `patch` whose corners (in the patch's s, t) enclose (s, t); on a shared edge the
-        first found."""
-        idx = np.flatnonzero(self.leaves.patch == patch)
-        corners = self.leaves.corners[idx]
-        st = self._patch_coordinates(corners.reshape(-1, 3))[:, patch, :2].reshape(len(idx), 4, 2)
-        q = np.array([s, t])
-        e = 1e-9
-        inside = np.ones(len(idx), bool)
-        for k in range(4):
-            a, b = st[:, k], st[:, (k + 1) % 4]
-            valid = ~np.isnan(b[:, 0])
-            b = np.where(valid[:, None], b, st[:, 0])  # a triangle's third edge closes at its first corner
-            skip = np.isnan(a[:, 0])
-            cross = (b[:, 0] - a[:, 0]) * (q[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (q[0] - a[:, 0])
-            inside &= skip | (cross >= -e)
-        found = np.flatnonzero(inside)
-        return int(idx[found[0]]) if found.size else -1
 
 
 def _decode(v):

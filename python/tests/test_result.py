@@ -193,3 +193,35 @@ def test_docs_name_every_group_dataset_and_attribute(scene, tmp_path):
     assert not _documented(rows, "/leaves", "no_such_dataset", "dataset")
     assert not _documented(rows, "/run", "no_such_attribute", "attribute")
     assert not _documented(rows, "/", "no_such_group", "group")
+
+
+@pytest.mark.parametrize("which", ["scene1_result", "triangles_result"])
+def test_probe_agrees_with_the_program(which, request, tmp_path):
+    """Result.probe against `hmcrad probe` on the same points, 2000 random points on the patches plus
+    every leaf corner (points on edges between leaves, where the descent's tie rule decides): the same
+    patch, and the irradiance equal to 1e-12 relative (the program prints 17 digits; /leaves holds the
+    same doubles it evaluates, so only a wrong leaf can differ, by far more)."""
+    path = request.getfixturevalue(which)
+    r = hmcrad.Result(path)
+    rng = np.random.default_rng(3)
+    p = rng.integers(0, len(r.patches), 2000)
+    s, t = rng.uniform(0, 1, 2000), rng.uniform(0, 1, 2000)
+    tri = r.patches.kind[p] == hmcrad.result.TRIANGLE
+    s, t = np.where(tri & (s + t > 1), 1 - s, s), np.where(tri & (s + t > 1), 1 - t, t)
+    corners = r.leaves.corners.reshape(-1, 3)
+    pts = np.concatenate([r.patches.point(p, s, t), corners[~np.isnan(corners[:, 0])]])
+    (tmp_path / "p.csv").write_text("x,y,z\n" + "".join(f"{x!r},{y!r},{z!r}\n" for x, y, z in pts))
+    out = subprocess.run([hmcrad_binary(), "probe", str(path), "--points", str(tmp_path / "p.csv")],
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    rows = [line.split(",") for line in out[1:]]
+    assert len(rows) == len(pts)
+    names = np.array([row[3] for row in rows])
+    prog = np.array([[float(x) for x in row[4:7]] for row in rows])
+    pr = r.probe(pts)
+    assert (np.array(r.patches.name)[pr.patch] == names).all()
+    assert pr.irradiance == pytest.approx(prog, rel=1e-12, abs=1e-300)
+    # and the check can fail: taking, for each leaf corner, the leaf it is a corner of (another rule a
+    # reader might use) disagrees with the program on many of them
+    valid = ~np.isnan(corners[:, 0])
+    owner = np.repeat(np.arange(len(r.leaves)), 4)[valid]
+    assert (r.leaves.irradiance[owner] != prog[len(p):]).any(axis=1).sum() > len(owner) // 10

@@ -198,6 +198,27 @@ void write_lights(const h5::Group& g, const Scene& scene) {
   g.set_units("power", "W");
 }
 
+// The clear dielectric spheres (scene1's glass ball, which focuses its caustic): what a reader needs to
+// place them, or to find where they send light, without the scene reader. Empty datasets when there are none.
+void write_spheres(const h5::Group& g, const Scene& scene) {
+  std::vector<std::string> name;
+  std::vector<Vec3> centre;
+  std::vector<double> radius, ior;
+  for (const Sphere& s : scene.spheres) {
+    name.push_back(s.name);
+    centre.push_back(s.centre);
+    radius.push_back(s.radius);
+    ior.push_back(s.ior);
+  }
+  g.write_strings("name", name);
+  g.write("centre", vec3_column(centre), 3);
+  g.set_units("centre", "m");
+  g.write("radius", radius);
+  g.set_units("radius", "m");
+  g.write("ior", ior);
+  g.set_units("ior", "1");
+}
+
 // Four rows per leaf; a triangular leaf leaves the fourth NaN.
 void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
   const std::vector<Vec3> corners = leaf_corners(n, shape);
@@ -390,6 +411,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 
   write_patches(f.create_group("patches"), scene);
   write_lights(f.create_group("lights"), scene);
+  write_spheres(f.create_group("spheres"), scene);
   write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());

@@ -5,15 +5,127 @@ import math
 import h5py
 import numpy as np
 
-from ..result import Result
+from ..result import TRIANGLE, FormatError, Result
 
-# scene1's places of interest, in world coordinates (docs/scenes.md); where they fall on a patch is read
-# from each run file's /patches. The caustic: where the line from the light's centre through the
-# sphere's centre meets the floor. Dark regions: the ceiling just above the light (which shades it) and
-# the sealed floor under the box.
-CAUSTIC_WORLD = (3.84, 0.0, 3.54)
-DARK_REGIONS = [("ceiling_above_light", "ceiling", (2.0, 4.0, 2.0), (3.0, 4.0, 3.0)),
-                ("floor_under_box", "floor", (1.0, 0.0, 1.0), (2.0, 0.0, 2.0))]
+# Every scene fact below (where a caustic falls, which surface a box shades, Lambert's closed form) is
+# derived from a run file's /patches, /lights and /spheres, so a moved sphere or box moves its region.
+BOX_FACES = ("bottom", "top", "x-", "x+", "z-", "z+")  # the BOX.FACE patch names (docs/results-format.md)
+
+
+def light_centres(result):
+    """(N, 3) the centre of each light: a parallelogram's middle, a triangle's centroid."""
+    L = result.lights
+    w = np.where(L.kind == TRIANGLE, 1.0 / 3.0, 0.5)[:, None]
+    return L.origin + w * (L.edge_u + L.edge_v)
+
+
+def light_corners(result, i):
+    """(k, 3) light i's corners in its own winding (4, or 3 for a triangle)."""
+    L = result.lights
+    o, u, v = L.origin[i], L.edge_u[i], L.edge_v[i]
+    return np.array([o, o + u, o + v] if L.kind[i] == TRIANGLE else [o, o + u, o + u + v, o + v])
+
+
+def caustic_landmarks(result):
+    """Where each glass sphere focuses each light: [(light, sphere, patch, world point)]. A ball lens
+    focuses a source on the line from the source through its centre, so the landmark is the first
+    surface that line meets beyond the sphere (on scene1, the floor around (3.84, 0, 3.54))."""
+    if result.spheres is None:
+        raise FormatError(f"{result.path}: no /spheres group (written before it was added); run the scene again "
+                          "with this hmcrad to locate its caustic")
+    out = []
+    for li, c in enumerate(light_centres(result)):
+        for si, centre in enumerate(result.spheres.centre):
+            patch, _, dist = result.cast(centre, centre - c)
+            if patch[0] >= 0:
+                d = (centre - c) * dist[0]
+                out.append((li, si, int(patch[0]), centre + d))
+    return out
+
+
+def _region(result, patch, st):
+    """A patch's (s, t) bounding box of points `st` (k, 2), clipped to the patch, as world corners."""
+    lo, hi = np.clip(st.min(axis=0), 0, 1), np.clip(st.max(axis=0), 0, 1)
+    return result.patches.point(patch, *lo), result.patches.point(patch, *hi)
+
+
+def shade_behind_light(result, i=0):
+    """The region light i shades on the surface behind it (its back faces it; scene1's ceiling just
+    above the light): (patch, lo, hi), the light's corners cast along its back normal."""
+    L = result.lights
+    back = -np.cross(L.edge_u[i], L.edge_v[i])
+    patch, st, _ = result.cast(light_corners(result, i), back)
+    if (patch < 0).any() or (patch != patch[0]).any():
+        return None
+    return (int(patch[0]), *_region(result, int(patch[0]), st))
+
+
+def box_footprints(result):
+    """Each box's footprint on the surface it stands on: [(box, patch, lo, hi)]. A box is the patches
+    named BOX.FACE; "down" is the back of its top face (or the front of its bottom); the surface is the
+    first other patch below its centre, and the footprint the box's corners projected onto it."""
+    P = result.patches
+    boxes = {}
+    for i, name in enumerate(P.name):
+        box, _, face = name.rpartition(".")
+        if box and face in BOX_FACES:
+            boxes.setdefault(box, {})[face] = i
+    nrm = P.normal()
+    out = []
+    for box, faces in boxes.items():
+        if "top" not in faces and "bottom" not in faces:
+            continue
+        down = -nrm[faces["top"]] if "top" in faces else nrm[faces["bottom"]]
+        idx = list(faces.values())
+        corners = np.concatenate([[P.origin[i], P.point(i, 1, 0), P.point(i, 1, 1), P.point(i, 0, 1)] for i in idx])
+        patch, _, _ = result.cast(corners.mean(axis=0), down, exclude=idx)
+        if patch[0] < 0:
+            continue
+        p = int(patch[0])
+        st = result._patch_coordinates(corners)[:, p, :2]
+        out.append((box, p, *_region(result, p, st)))
+    return out
+
+
+def dark_regions(result):
+    """The study's dark regions, [(name, patch, lo, hi)], lo and hi world corners on the patch: the
+    surface behind the first light (scene1's ceiling above the light, which shades it) and the footprint
+    of the first box (scene1's sealed floor under the box)."""
+    out = []
+    behind = shade_behind_light(result) if len(result.lights) else None
+    if behind is not None:
+        out.append(("ceiling_above_light", *behind))
+    feet = box_footprints(result)
+    if feet:
+        out.append(("floor_under_box", *feet[0][1:]))
+    return out
+
+
+def direct_irradiance(result, patch, points):
+    """Lambert's closed form of the irradiance (N, 3), W/m^2, straight from every light of the file at
+    points (N, 3) on `patch` (facing its normal), without occlusion: the formula of hmcrad's own
+    closed form (`--reference closed-form`, src/evaluate.cpp), the exact answer on open-floor. For a
+    polygon light, F = |sum_i angle_i n . unit(r_i x r_i+1)| / 2 pi; a point behind a light gets none."""
+    pts = np.atleast_2d(np.asarray(points, float))
+    n = result.patches.normal()[patch]
+    L = result.lights
+    e = np.zeros((len(pts), 3))
+    for i in range(len(L)):
+        v = light_corners(result, i)
+        f = np.zeros(len(pts))
+        for k in range(len(v)):
+            a = v[k] - pts
+            b = v[(k + 1) % len(v)] - pts
+            a /= np.linalg.norm(a, axis=1)[:, None]
+            b /= np.linalg.norm(b, axis=1)[:, None]
+            c = np.cross(a, b)
+            ln = np.linalg.norm(c, axis=1)
+            ang = np.arctan2(ln, np.sum(a * b, axis=1))
+            f += np.where(ln > 0, ang * (c @ n) / np.where(ln > 0, ln, 1), 0)
+        f = np.abs(f) / (2 * math.pi)
+        front = (pts - L.origin[i]) @ np.cross(L.edge_u[i], L.edge_v[i]) > 0
+        e += np.where(front, f, 0)[:, None] * (L.power[i] / L.area[i])[None]
+    return e
 
 
 def reference_noise(path):
@@ -136,22 +248,6 @@ def reference_levels(ref_path):
     return levels, D
 
 
-def lambert_irradiance_factor(points, light):
-    """Point-to-square form factor (Lambert) at floor points (N,3), normal +y; light corners (4,3)."""
-    v = np.asarray(light, float)
-    f = np.zeros(len(points))
-    for i in range(4):
-        a = v[i] - points
-        b = v[(i + 1) % 4] - points
-        a /= np.linalg.norm(a, axis=1)[:, None]
-        b /= np.linalg.norm(b, axis=1)[:, None]
-        c = np.cross(a, b)
-        ln = np.linalg.norm(c, axis=1)
-        ang = np.arctan2(ln, np.sum(a * b, axis=1))
-        f += ang * c[:, 1] / np.maximum(ln, 1e-300)
-    return np.abs(f) / (2 * math.pi)
-
-
 def useless_splits(forest, true_children, max_parent_depth, tol=0.03):
     """Splits (interior nodes) whose four children's true radiosity differs from their mean by less than
     `tol` in every channel: refinement that buys nothing at the criteria's thresholds (6%..33%)."""
@@ -181,10 +277,8 @@ def ref_children_fn(levels, D):
 
 
 def open_floor_children_fn(result, n=8):
-    """True children values on open-floor's floor from the closed form (the light's form factor), with the
-    floor's frame and the light's corners read from the run file."""
-    L = result.lights
-    light = [L.origin[0], L.origin[0] + L.edge_u[0], L.origin[0] + L.edge_u[0] + L.edge_v[0], L.origin[0] + L.edge_v[0]]
+    """True children values on open-floor's floor: the closed form's irradiance (direct_irradiance), from
+    the floor's frame and the lights read from the run file."""
     floor = result.patches.index("floor")
     u = (np.arange(n) + 0.5) / n
 
@@ -196,7 +290,7 @@ def open_floor_children_fn(result, n=8):
             t0 = (2 * iy + (c >> 1)) * h
             S, T = np.meshgrid(s0 + u * h, t0 + u * h)
             pts = result.patches.point(floor, S.ravel(), T.ravel())
-            vals.append([lambert_irradiance_factor(pts, light).mean()] * 3)
+            vals.append(direct_irradiance(result, floor, pts).mean(axis=0))
         return np.array(vals)
     return fn
 
@@ -258,14 +352,14 @@ def stability(jobs, refs):
         if "ceiling" in names:
             r["ceiling_leaves"] = int(np.sum(fo.leaf_patch == names.index("ceiling")))
         if j.scene == "scene1":
-            floor = names.index("floor")
-            _, st = fo.result.locate([CAUSTIC_WORLD], patches=[floor])
+            _, _, floor, point = caustic_landmarks(fo.result)[0]
+            r["caustic_x"], r["caustic_y"], r["caustic_z"] = (round(float(x), 3) for x in point)
+            _, st = fo.result.locate([point], patches=[floor])
             s, t = st[0]
             for d in range(3, 9):
                 v = fo.resolved_at(floor, s, t, d)
                 r[f"caustic_d{d}_photons"] = v if v is not None else -1
-            for name, patch, lo, hi in DARK_REGIONS:
-                p = names.index(patch)
+            for name, p, lo, hi in dark_regions(fo.result):
                 sel = fo.region_leaves(p, lo, hi)
                 h = fo.leaf_hits[sel]
                 r[f"{name}_leaves"] = int(sel.sum())

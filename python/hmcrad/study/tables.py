@@ -131,7 +131,9 @@ def write_tables(cfg, out, charts):
         write_csv(charts / "stability-summary.csv", srows, keys)
         s1 = [(c, rs) for (sc, c), rs in sorted(groups.items()) if sc == "scene1"]
         if s1:
-            md.append("\n## scene1: photons until the caustic point (3.84, 0, 3.54) is in a leaf of depth d (median over seeds; '>N' = not by the end; fraction of seeds reached)\n")
+            r0 = s1[0][1][0]  # the caustic landmark each row derived from its file's light and sphere
+            where = f"({r0['caustic_x']}, {r0['caustic_y']}, {r0['caustic_z']})" if "caustic_x" in r0 else ""
+            md.append(f"\n## scene1: photons until the caustic point {where} is in a leaf of depth d (median over seeds; '>N' = not by the end; fraction of seeds reached)\n")
             ds = [d for d in range(3, 9) if f"caustic_d{d}_photons" in s1[0][1][0]]
             md.append("| criterion | " + " | ".join(f"d{d}" for d in ds) + " |")
             md.append("|---|" + "---|" * len(ds))
