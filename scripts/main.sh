@@ -18,9 +18,11 @@ source scripts/mpi-env.sh
 mkdir -p results
 ranks=$(nproc)
 echo "main: running config/scene1.toml on $ranks ranks" >&2
-if [[ -e results/scene1.h5 ]]; then
-  mv results/scene1.h5 results/scene1.previous.h5
-  echo "main: kept the previous result as results/scene1.previous.h5" >&2
+if [[ -e results/scene1.h5 ]]; then  # kept under the first free name: no earlier result is replaced
+  keep=results/scene1.previous.h5 k=1
+  while [[ -e $keep ]]; do keep=results/scene1.previous-$((++k)).h5; done
+  mv results/scene1.h5 "$keep"
+  echo "main: kept the previous result as $keep" >&2
 fi
 mpirun -np "$ranks" build/release/hmcrad run config/scene1.toml --out results/scene1.h5 "$@"
 echo "main: results in $(pwd)/results/scene1.h5 (layout: docs/results-format.md)"

@@ -561,38 +561,37 @@ void PatchTriangulation::fit_corner_values(const std::vector<std::vector<std::ui
   }
 }
 
+std::vector<NodeId> patch_leaf_nodes(const Forest& forest, int patch) {
+  std::vector<NodeId> ids;
+  std::vector<NodeId> stack{forest.root(patch)};
+  while (!stack.empty()) {  // depth first, children in order 0..3
+    const NodeId id = stack.back();
+    stack.pop_back();
+    if (forest.role(id) == Role::current)
+      ids.push_back(id);
+    else if (forest.has_children(id))
+      for (int c = 3; c >= 0; --c) stack.push_back(forest.first_child(id) + c);
+  }
+  return ids;
+}
+
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value,
                                const std::vector<Rgb>& node_ds, const std::vector<Rgb>& node_dt) {
   std::vector<Leaf> leaves = patch_leaves(forest, patch, node_value);
-  std::size_t k = 0;
-  std::vector<NodeId> stack{forest.root(patch)};
-  while (!stack.empty()) {  // the same walk, so leaves[k] is the k-th current node met
-    const NodeId id = stack.back();
-    stack.pop_back();
-    if (forest.role(id) == Role::current) {
-      Leaf& l = leaves[k++];
-      l.fitted = true;
-      l.ds = node_ds.at(std::size_t(id));
-      l.dt = node_dt.at(std::size_t(id));
-    } else if (forest.has_children(id)) {
-      for (int c = 3; c >= 0; --c) stack.push_back(forest.first_child(id) + c);
-    }
+  const std::vector<NodeId> ids = patch_leaf_nodes(forest, patch);
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    leaves[k].fitted = true;
+    leaves[k].ds = node_ds.at(std::size_t(ids[k]));
+    leaves[k].dt = node_dt.at(std::size_t(ids[k]));
   }
   return leaves;
 }
 
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value) {
   std::vector<Leaf> leaves;
-  std::vector<NodeId> stack{forest.root(patch)};
-  while (!stack.empty()) {
-    const Node& node = forest.node(stack.back());
-    const NodeId id = stack.back();
-    stack.pop_back();
-    if (node.role == Role::current) {
-      leaves.push_back({node.depth, node.ix, node.iy, node_value.at(std::size_t(id)), node.cell});
-    } else if (node.has_children()) {
-      for (int c = 3; c >= 0; --c) stack.push_back(node.first_child + c);
-    }
+  for (const NodeId id : patch_leaf_nodes(forest, patch)) {
+    const Node node = forest.node(id);
+    leaves.push_back({node.depth, node.ix, node.iy, node_value.at(std::size_t(id)), node.cell});
   }
   return leaves;
 }

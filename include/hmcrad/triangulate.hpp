@@ -140,6 +140,8 @@ class PatchTriangulation {
   bool triangle_ = false;  // triangle leaves: fans per leaf, star(l) == fan(l)
 };
 
+// The current nodes of `patch` in `forest`, in the order patch_leaves (and so a triangulation) lists them.
+std::vector<NodeId> patch_leaf_nodes(const Forest& forest, int patch);
 // The current leaves of `patch` in `forest`, each valued node_value[id] (indexed by NodeId).
 std::vector<Leaf> patch_leaves(const Forest& forest, int patch, const std::vector<Rgb>& node_value);
 // The same with linear fits: node_ds, node_dt the gradients per unit patch s, t about each node's centre.

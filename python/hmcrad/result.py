@@ -121,12 +121,13 @@ class Leaves:
 
 @dataclass(frozen=True)
 class Mesh:
-    """Triangles with per-vertex values, each leaf its own vertices (the constant solution as drawn)."""
+    """Triangles with per-vertex values: `Result.mesh()` the interpolated solution on shared vertices,
+    `Result.leaf_mesh()` the constant one, each leaf its own vertices."""
     vertices: np.ndarray   # (V, 3) m
     triangles: np.ndarray  # (T, 3) vertex indices, counter-clockwise seen from the front
     radiosity: np.ndarray  # (V, 3) W/m^2
     irradiance: np.ndarray  # (V, 3) W/m^2
-    leaf: np.ndarray       # (T,) the leaf each triangle belongs to
+    leaf: np.ndarray       # (T,) the leaf each triangle belongs to (mesh(): the leaf whose fan holds it)
     patch: np.ndarray      # (T,)
 
     def __repr__(self) -> str:
@@ -187,7 +188,7 @@ class Result:
             self.history = {k: h[k][()] for k in h} if "photons" in h else {}
             if self.history:
                 self.history["seconds"] = f["provenance/epoch_seconds"][()]
-            self.units = {f"{g}/{k}": _text(d.attrs["units"]) for g in ("patches", "lights", "spheres", "leaves", "history") if g in f
+            self.units = {f"{g}/{k}": _text(d.attrs["units"]) for g in ("patches", "lights", "spheres", "leaves", "mesh", "history") if g in f
                           for k, d in f[g].items() if "units" in d.attrs}
 
     @property
@@ -199,6 +200,20 @@ class Result:
                 f"{len(self.leaves)} leaves)")
 
     def mesh(self) -> Mesh:
+        """The program's interpolated solution (/mesh): per patch the T-vertex-free triangulation of its
+        leaves (docs/triangulation.md), each vertex shared by the triangles that meet there and valued as
+        `hmcrad render --interpolate` and `export --interpolate` value it."""
+        with h5py.File(self.path, "r") as f:
+            if "mesh" not in f:
+                why = "a checkpoint" if self.filetype == CHECKPOINT_FILETYPE else "written before /mesh was added"
+                raise FormatError(f"{self.path}: no /mesh group ({why}); leaf_mesh() gives the constant solution, or "
+                                  "finish the run with this hmcrad for the interpolated one")
+            g = f["mesh"]
+            return Mesh(vertices=g["vertices"][()].reshape(-1, 3), triangles=g["triangles"][()].reshape(-1, 3).astype(np.int64),
+                        radiosity=g["radiosity"][()].reshape(-1, 3), irradiance=g["irradiance"][()].reshape(-1, 3),
+                        leaf=g["leaf"][()].astype(np.int64), patch=g["patch"][()].astype(np.int64))
+
+    def leaf_mesh(self) -> Mesh:
         """The constant solution as triangles: each leaf's corners, a quad as two triangles."""
         lv = self.leaves
         n = len(lv)

@@ -40,7 +40,7 @@ def test_leaves_tile_each_patch_and_the_mesh_covers_them(which, request):
     lv = r.leaves
     per_patch = np.bincount(lv.patch, weights=leaf_areas(lv), minlength=len(r.patches))
     assert per_patch == pytest.approx(r.patches.area, rel=1e-9)
-    m = r.mesh()
+    m = r.leaf_mesh()
     assert len(m.triangles) == 2 * len(lv) - lv.is_triangle.sum()
     v = m.vertices[m.triangles]
     n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
@@ -81,9 +81,9 @@ def test_probe_finds_the_leaf_a_point_lies_in(scene1_result):
     assert off.patch[0] == -1 and np.isnan(off.irradiance).all()
 
 
-def test_mesh_covers_the_surfaces_with_leaf_values(scene1_result):
+def test_leaf_mesh_covers_the_surfaces_with_leaf_values(scene1_result):
     r = hmcrad.Result(scene1_result)
-    m = r.mesh()
+    m = r.leaf_mesh()
     assert len(m.triangles) == 2 * len(r.leaves)
     v = m.vertices[m.triangles]
     area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
@@ -211,7 +211,10 @@ def test_probe_agrees_with_the_program(which, request, tmp_path):
     corners = r.leaves.corners.reshape(-1, 3)
     pts = np.concatenate([r.patches.point(p, s, t), corners[~np.isnan(corners[:, 0])]])
     (tmp_path / "p.csv").write_text("x,y,z\n" + "".join(f"{x!r},{y!r},{z!r}\n" for x, y, z in pts))
-    out = subprocess.run([hmcrad_binary(), "probe", str(path), "--points", str(tmp_path / "p.csv")],
+    # /leaves holds each leaf's own value; where the program offers other estimators, ask for that one
+    leaves_only = ["--estimator", "leaves"] if "--estimator" in subprocess.run(
+        [hmcrad_binary(), "probe", "--help"], capture_output=True, text=True).stdout else []
+    out = subprocess.run([hmcrad_binary(), "probe", str(path), "--points", str(tmp_path / "p.csv"), *leaves_only],
                          capture_output=True, text=True, check=True).stdout.splitlines()
     rows = [line.split(",") for line in out[1:]]
     assert len(rows) == len(pts)
@@ -225,3 +228,77 @@ def test_probe_agrees_with_the_program(which, request, tmp_path):
     valid = ~np.isnan(corners[:, 0])
     owner = np.repeat(np.arange(len(r.leaves)), 4)[valid]
     assert (r.leaves.irradiance[owner] != prog[len(p):]).any(axis=1).sum() > len(owner) // 10
+
+
+def _ply_ascii(path):
+    """(positions (V, 3), radiosity (V, 3), faces (T, 3)) of the ASCII PLY `hmcrad export --ascii` writes."""
+    lines = path.read_text().splitlines()
+    end = lines.index("end_header")
+    nv = int(next(x for x in lines if x.startswith("element vertex")).split()[2])
+    v = np.array([[float(x) for x in line.split()[:6]] for line in lines[end + 1:end + 1 + nv]])
+    faces = np.array([[int(x) for x in line.split()[1:4]] for line in lines[end + 1 + nv:] if line.strip()])
+    return v[:, :3], v[:, 3:6], faces
+
+
+def _edge_use(r, tri, p):
+    """A patch's edges (sorted vertex pairs), how many of `tri` use each, and whether each lies inside the
+    patch (its midpoint off the patch's boundary)."""
+    edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    m = r.mesh()
+    _, st = r.locate(m.vertices[uniq].mean(axis=1), patches=[p])
+    s, t = st[:, 0], st[:, 1]
+    boundary = np.isclose(s, 0) | np.isclose(t, 0)
+    boundary |= np.isclose(s + t, 1) if r.patches.kind[p] == hmcrad.result.TRIANGLE else np.isclose(s, 1) | np.isclose(t, 1)
+    return uniq, count, ~boundary
+
+
+@pytest.mark.parametrize("which", ["scene1_result", "triangles_result"])
+def test_mesh_is_the_programs_watertight_triangulation(which, request, tmp_path):
+    """Result.mesh() is the T-vertex-free triangulation on shared vertices: on every (flat) patch each
+    interior edge belongs to exactly two triangles and each boundary edge to one; no two vertices of a
+    patch coincide; the triangles tile the patch, counter-clockwise from its front; and it is what
+    `hmcrad export --interpolate` writes (the PLY keeps float32: 1e-6). Dropping one triangle must show
+    up as a crack, so the edge check can fail."""
+    path = request.getfixturevalue(which)
+    r = hmcrad.Result(path)
+    m = r.mesh()
+    P = r.patches
+    for p in range(len(P)):
+        tri = m.triangles[m.patch == p]
+        used = np.unique(tri)
+        assert len(np.unique(np.round(m.vertices[used], 9), axis=0)) == len(used), P.name[p]  # shared, not repeated
+        _, count, inner = _edge_use(r, tri, p)
+        assert (count[inner] == 2).all() and (count[~inner] == 1).all(), P.name[p]
+    floor = m.triangles[m.patch == 0]
+    _, count, inner = _edge_use(r, floor[1:], 0)
+    assert (count[inner] == 1).any()
+    v = m.vertices[m.triangles]
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    assert np.bincount(m.patch, 0.5 * np.linalg.norm(n, axis=1), len(P)) == pytest.approx(P.area, rel=1e-9)
+    assert (np.einsum("ij,ij->i", n, P.normal()[m.patch]) > 0).all()
+    assert (r.leaves.patch[m.leaf] == m.patch).all()
+    vertex_patch = np.zeros(len(m.vertices), int)
+    vertex_patch[m.triangles.ravel()] = np.repeat(m.patch, 3)
+    assert m.radiosity == pytest.approx(m.irradiance * P.reflectance[vertex_patch], rel=1e-12)
+    ply = tmp_path / "m.ply"
+    subprocess.run([hmcrad_binary(), "export", str(path), "--interpolate", "--ascii", "-q", "-o", str(ply)], check=True)
+    pos, rad, faces = _ply_ascii(ply)
+    assert (faces == m.triangles).all()
+    assert pos == pytest.approx(m.vertices, rel=1e-6, abs=1e-6)
+    assert rad == pytest.approx(m.radiosity, rel=1e-6, abs=1e-6 * m.radiosity.max())
+
+
+def test_a_file_without_mesh_says_so(scene1_result, tmp_path):
+    """Checkpoints carry no /mesh (they are for resuming): mesh() names the file and the way out, and
+    leaf_mesh() still works. (A copy edited with h5py stands in for a checkpoint: this reader does not
+    check the checksum block.)"""
+    ck = tmp_path / "s.ck.h5"
+    ck.write_bytes(scene1_result.read_bytes())
+    with h5py.File(ck, "a") as f:
+        del f["mesh"]
+        f.attrs["filetype"] = "hmcrad-checkpoint"
+    r = hmcrad.Result(ck)
+    assert len(r.leaf_mesh().triangles) == 2 * len(r.leaves)
+    with pytest.raises(hmcrad.FormatError, match=r"s\.ck\.h5: no /mesh group \(a checkpoint\).*leaf_mesh\(\)"):
+        r.mesh()

@@ -14,6 +14,7 @@
 #include "hmcrad/io/h5.hpp"
 #include "hmcrad/provenance.hpp"
 #include "hmcrad/settings.hpp"
+#include "hmcrad/solution.hpp"
 #include "hmcrad/version.hpp"
 
 namespace hmcrad {
@@ -219,6 +220,47 @@ void write_spheres(const h5::Group& g, const Scene& scene) {
   g.set_units("ior", "1");
 }
 
+// The program's own interpolated solution (what `export --interpolate` writes and `render --interpolate`
+// shows): per patch its T-vertex-free triangulation, vertices shared by the triangles that meet there,
+// each vertex valued by the Solution's interpolation. Results only: a checkpoint is for resuming.
+void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
+  const Solution solution(RunFile{"", false, scene, meta, state});  // a copy: the writer's inputs stay const
+  std::vector<std::int32_t> leaf_row(state.forest.size(), -1);
+  {
+    std::int32_t row = 0;
+    for (NodeId id : state.forest.current_nodes()) leaf_row[std::size_t(id)] = row++;  // write_leaves' order
+  }
+  std::vector<Vec3> vertices;
+  std::vector<Rgb> irradiance, radiosity;
+  std::vector<std::uint32_t> triangles;
+  std::vector<std::int32_t> patch_of, leaf_of;
+  for (int p = 0; p < int(scene.patches.size()); ++p) {
+    const Patch& patch = scene.patches[std::size_t(p)];
+    const PatchTriangulation& tri = solution.triangulation(p);
+    const std::vector<NodeId> nodes = patch_leaf_nodes(state.forest, p);
+    const auto base = static_cast<std::uint32_t>(vertices.size());
+    for (const TriVertex& v : tri.vertices()) {
+      vertices.push_back(patch.shape.point(v.s, v.t));
+      irradiance.push_back(v.value);
+      radiosity.push_back(patch.reflectance * v.value);
+    }
+    for (const Triangle& t : tri.triangles()) {
+      triangles.insert(triangles.end(), {base + t.v[0], base + t.v[1], base + t.v[2]});
+      patch_of.push_back(p);
+      leaf_of.push_back(leaf_row[std::size_t(nodes.at(t.owner))]);
+    }
+  }
+  g.write("vertices", vec3_column(vertices), 3);
+  g.set_units("vertices", "m");
+  g.write("irradiance", flatten(irradiance), kChannels);
+  g.set_units("irradiance", "W/m^2");
+  g.write("radiosity", flatten(radiosity), kChannels);
+  g.set_units("radiosity", "W/m^2");
+  g.write("triangles", triangles, 3);
+  g.write("patch", patch_of);
+  g.write("leaf", leaf_of);
+}
+
 // Four rows per leaf; a triangular leaf leaves the fourth NaN.
 void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
   const std::vector<Vec3> corners = leaf_corners(n, shape);
@@ -414,6 +456,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   write_spheres(f.create_group("spheres"), scene);
   write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
+  if (!checkpoint) write_mesh(f.create_group("mesh"), scene, meta, state);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
 
