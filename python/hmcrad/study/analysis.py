@@ -32,7 +32,7 @@ def caustic_landmarks(result):
     surface that line meets beyond the sphere (on scene1, the floor around (3.84, 0, 3.54))."""
     if result.spheres is None:
         raise FormatError(f"{result.path}: no /spheres group (written before it was added); run the scene again "
-                          "with this hmcrad to locate its caustic")
+                          "with this hmcrad (scripts/study --force remakes cached runs) to locate its caustic")
     out = []
     for li, c in enumerate(light_centres(result)):
         for si, centre in enumerate(result.spheres.centre):
