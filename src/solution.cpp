@@ -1,18 +1,21 @@
 #include "hmcrad/solution.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
 #include "hmcrad/basis.hpp"
 #include "hmcrad/refine.hpp"
 
 namespace hmcrad {
 
-NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
-                 std::uint64_t photons, double watts_per_weight, bool linear) {
-  const Node node = forest.node(id);
+namespace {
+
+// The node's linear fit, slope included whatever raise_order says.
+NodeFit linear_fit(const Node& node, const NodeStatistics& statistics, NodeId id, const Scene& scene,
+                   std::uint64_t photons, double watts_per_weight) {
   NodeFit fit;
   fit.mean = node_irradiance(node, statistics.weight[id], scene, photons, watts_per_weight);
-  if (!linear || photons <= node.start_photon ||
-      !raise_order(forest, statistics, id, double(photons - node.start_photon)))
-    return fit;
   fit.linear = true;
   const bool triangle = node.is_triangle();
   const BasisValues norm = basis_norm(triangle);
@@ -33,20 +36,127 @@ NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId 
   return fit;
 }
 
-Solution::Solution(RunFile file) : file_(std::move(file)), linear_(has_linear_elements(file_.meta.method)) {
+// Below this many hits a node's variance estimate (from its own weight^2 sum) is too rough to judge
+// finer levels by: such a level takes no part in the comparison.
+constexpr std::uint64_t kMinLevelHits = 16;
+
+}  // namespace
+
+NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
+                 std::uint64_t photons, double watts_per_weight, bool linear) {
+  const Node node = forest.node(id);
+  if (!linear || photons <= node.start_photon ||
+      !raise_order(forest, statistics, id, double(photons - node.start_photon))) {
+    NodeFit fit;
+    fit.mean = node_irradiance(node, statistics.weight[id], scene, photons, watts_per_weight);
+    return fit;
+  }
+  return linear_fit(node, statistics, id, scene, photons, watts_per_weight);
+}
+
+Estimator parse_estimator(const std::string& name) {
+  if (name == "levels") return Estimator::levels;
+  if (name == "leaves") return Estimator::leaves;
+  throw std::invalid_argument("unknown estimator '" + name + "': use 'levels' or 'leaves'");
+}
+
+// f(x) = K (W + sum_k phi_k(x) m_k / <phi_k^2>), K = watts_per_weight / (photons x area): a sum over
+// photons of w (1 + sum_k phi_k(x) phi_k(y) / <phi_k^2>), y the hit. Its variance is estimated as
+// K^2 ((sum w^2 - W^2 / N) + sum w^2 sum_k phi_k(x)^2 / <phi_k^2>): Var W, plus each moment's
+// Var m_k ~ sum w^2 <phi_k^2> (E[phi_k(y)^2] = <phi_k^2> for hits spread over the node; the moments'
+// means are second order); the cross terms average to zero over the node by orthogonality.
+LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
+                             const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
+                             double t) {
+  const Node node = forest.node(id);
+  LevelEstimate out;
+  if (photons <= node.start_photon + 1) return out;
+  out.fit = linear_fit(node, statistics, id, scene, photons, watts_per_weight);
+  const bool triangle = node.is_triangle();
+  const auto centre = basis_centre(triangle);
+  double sc, tc, a, b;
+  node.patch_point(centre[0], centre[1], sc, tc);
+  node.local(s, t, a, b);
+  const BasisValues phi = linear_basis(triangle, a, b), norm = basis_norm(triangle);
+  double spread = 0;
+  for (int k = 0; k < kBasis; ++k) spread += phi[k] * phi[k] / norm[k];
+  const double n = double(photons - node.start_photon);
+  const double scale = watts_per_weight / (scene.patches[node.patch].shape.area() * node.area_fraction() * n);
+  out.value = out.fit.mean + out.fit.ds * (s - sc) + out.fit.dt * (t - tc);
+  for (int ch = 0; ch < kChannels; ++ch) {
+    const double w = statistics.weight[id][ch];
+    const double w2 = statistics.weight_sq[id][ch];
+    out.variance[ch] = scale * scale * (std::max(0.0, w2 - w * w / n) + w2 * spread);
+  }
+  out.usable = statistics.hits[id] >= kMinLevelHits;
+  return out;
+}
+
+LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
+                           const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
+                           double t, int* chosen_depth, double kappa) {
+  std::vector<NodeId> chain;  // leaf first
+  for (NodeId id = leaf; id != kNoNode; id = forest.parent(id)) chain.push_back(id);
+  std::vector<LevelEstimate> level;
+  level.reserve(chain.size());
+  for (NodeId id : chain)
+    level.push_back(level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t));
+  // The finest usable level is the start; with none usable, the leaf's own estimate.
+  std::size_t chosen = 0;
+  while (chosen < level.size() && !level[chosen].usable) ++chosen;
+  if (chosen == level.size()) {
+    if (chosen_depth) *chosen_depth = forest.depth(leaf);
+    return level[0];
+  }
+  // Coarser, while the candidate agrees with every usable finer level within kappa of that level's
+  // standard deviation (a nested pair: var(f_j - f_k) <= v_k, so kappa bounds the false-alarm rate).
+  for (std::size_t j = chosen + 1; j < level.size(); ++j) {
+    if (!level[j].usable) break;
+    bool agrees = true;
+    for (std::size_t k = 0; k < j && agrees; ++k) {
+      if (!level[k].usable) continue;
+      for (int ch = 0; ch < kChannels; ++ch) {
+        const double d = level[j].value[ch] - level[k].value[ch];
+        if (d * d > kappa * kappa * level[k].variance[ch]) agrees = false;
+      }
+    }
+    if (!agrees) break;
+    chosen = j;
+  }
+  if (chosen_depth) *chosen_depth = forest.depth(chain[chosen]);
+  return level[chosen];
+}
+
+Solution::Solution(RunFile file, Estimator estimator)
+    : file_(std::move(file)), linear_(has_linear_elements(file_.meta.method)), estimator_(estimator) {
   const Forest& f = forest();
+  const bool fitted = linear_ || estimator_ == Estimator::levels;
   node_irradiance_.assign(f.size(), Rgb{});
-  std::vector<Rgb> ds(linear_ ? f.size() : 0), dt(linear_ ? f.size() : 0);
+  std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
+  const std::uint64_t photons = file_.state.photons_done;
+  const double wpw = file_.meta.watts_per_weight;
   for (NodeId id : f.current_nodes()) {
-    const NodeFit fit = fit_node(f, file_.state.statistics, id, scene(), file_.state.photons_done,
-                                 file_.meta.watts_per_weight, linear_);
+    if (estimator_ == Estimator::levels) {
+      // The chosen level at the leaf's centroid: the value the triangulation puts at the leaf centre,
+      // with that level's slope for the boundary vertices.
+      const Node node = f.node(id);
+      const auto centre = basis_centre(node.is_triangle());
+      double s, t;
+      node.patch_point(centre[0], centre[1], s, t);
+      const LevelEstimate e =
+          choose_level(f, file_.state.statistics, id, scene(), photons, wpw, s, t);
+      node_irradiance_[id] = e.value;
+      ds[id] = e.fit.ds, dt[id] = e.fit.dt;
+      continue;
+    }
+    const NodeFit fit = fit_node(f, file_.state.statistics, id, scene(), photons, wpw, linear_);
     node_irradiance_[id] = fit.mean;
     if (linear_) ds[id] = fit.ds, dt[id] = fit.dt;
   }
   triangulations_.reserve(scene().patches.size());
   for (int p = 0; p < int(scene().patches.size()); ++p)
-    triangulations_.emplace_back(linear_ ? patch_leaves(f, p, node_irradiance_, ds, dt)
-                                         : patch_leaves(f, p, node_irradiance_));
+    triangulations_.emplace_back(fitted ? patch_leaves(f, p, node_irradiance_, ds, dt)
+                                        : patch_leaves(f, p, node_irradiance_));
 }
 
 Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const {

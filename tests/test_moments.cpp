@@ -320,5 +320,120 @@ TEST(LinearSplit, ParsedAsAModifierOfTheVarianceMeasure) {
   EXPECT_FALSE(has_linear_elements("variance+multistage"));
 }
 
+// ---- the multi-level estimator (choose_level) -----------------------------------------------------
+
+// Photons on the unit floor with density proportional to d(s, t) <= peak: a hit with probability q
+// per photon, so E(s, t) = q d(s, t) / mean(d) (watts_per_weight = 1, area 1).
+template <class D>
+void shoot_density(D d, double peak, const Forest& f, EpochTally& tally, std::uint64_t photons,
+                   std::mt19937_64& rng, double q = 0.8) {
+  TallySink sink(f, tally);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (std::uint64_t k = 0; k < photons; ++k) {
+    if (u(rng) >= q) continue;
+    for (;;) {
+      const double s = u(rng), t = u(rng);
+      if (u(rng) * peak <= d(s, t)) {
+        sink.record(Hit{0, s, t, Rgb(1, 1, 1)});
+        break;
+      }
+    }
+  }
+}
+
+struct Chosen {
+  NodeId leaf;
+  double s, t;
+  int depth;
+  LevelEstimate estimate;
+};
+template <class D>
+std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t photons, std::uint64_t seed) {
+  const Scene scene = unit_floor();
+  Tree tree(Forest::uniform(1, depth));
+  EpochTally tally;
+  tally.reset(tree.f.size());
+  std::mt19937_64 rng(seed);
+  shoot_density(d, peak, tree.f, tally, photons, rng);
+  tree.st.add(tree.f, tally);
+  std::vector<Chosen> out;
+  for (NodeId id : tree.f.current_nodes()) {
+    const Node n = tree.f.node(id);
+    Chosen c{id, n.s0() + 0.5 * n.size(), n.t0() + 0.5 * n.size(), 0, {}};
+    c.estimate = choose_level(tree.f, tree.st, id, scene, photons, 1.0, c.s, c.t, &c.depth);
+    out.push_back(c);
+  }
+  return out;
+}
+
+// Flat light, 1024 leaves of ~780 hits: the chosen values are unbiased and as noisy as their stated
+// variance says. Selection by agreement within 3 standard deviations (kLepskiKappa) stops at the root
+// for nearly every leaf (a false alarm needs a 3-sigma difference: P ~ 0.3% per comparison, 5 a leaf):
+// require 90%. The z-scores (value - E) / sqrt(v) of the chosen estimates: RMS in [0.5, 1.5] (they are
+// nearly all the same root estimate, so one z: |z| < 1.5 is 87%; the bound allows for the few fine ones),
+// mean error within 4 of the chosen estimates' mean standard deviation.
+TEST(LevelEstimator, FlatLightIsUnbiasedAndCoarse) {
+  const auto flat = [](double, double) { return 1.0; };
+  for (std::uint64_t seed : {31, 32, 33}) {
+    const std::vector<Chosen> chosen = choose_on_grid(flat, 1.0, 5, 1000000, seed);
+    double err = 0, sd = 0, z2 = 0;
+    int coarse = 0;
+    for (const Chosen& c : chosen) {
+      const double e = c.estimate.value[0] - 0.8, v = c.estimate.variance[0];
+      ASSERT_GT(v, 0);
+      err += e, sd += std::sqrt(v), z2 += e * e / v;
+      coarse += c.depth == 0;
+    }
+    const double n = double(chosen.size());
+    EXPECT_GE(coarse, 0.9 * n) << "seed " << seed;
+    EXPECT_LT(std::abs(err / n), 4 * sd / n) << "seed " << seed;
+    EXPECT_LT(std::sqrt(z2 / n), 1.5) << "seed " << seed;
+  }
+}
+
+// A linear ramp is reproduced by every level's linear fit, so the root (10^6 photons) is consistent
+// with all the finer levels: at least 85% of the leaves take depth <= 1, and each chosen value is
+// within 4.5 of its own standard deviations of the ramp (3 kappa-bounded steps plus noise: at most 1%
+// of the 1024 leaves beyond).
+TEST(LevelEstimator, LinearRampPicksCoarseLevels) {
+  const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) - 0.6 * (t - 0.5); };
+  const std::vector<Chosen> chosen = choose_on_grid(ramp, 1.7, 5, 1000000, 41);
+  int coarse = 0, far = 0;
+  for (const Chosen& c : chosen) {
+    coarse += c.depth <= 1;
+    const double e = c.estimate.value[0] - 0.8 * ramp(c.s, c.t);
+    far += e * e > 4.5 * 4.5 * c.estimate.variance[0];
+  }
+  EXPECT_GE(coarse, 0.85 * double(chosen.size()));
+  EXPECT_LE(far, int(chosen.size()) / 100);
+}
+
+// A step of height E (twice the light for s < 0.3, inside a depth-5 leaf) at 4 x 10^6 photons (~3,000
+// hits a leaf, 1.8% noise): a level whose cell holds the step has a fit off by a good part of the step
+// wherever it is used, so Lepski keeps fine levels near it. Bound on the smear: every leaf whose centre
+// is more than two leaf widths (1/16) from the step is within 10% of the truth (5.5 of the leaf's
+// standard deviations, more than kappa plus noise); on the far side (centre s > 0.55, where the depth-1
+// cell holds no step) at least 90% of the leaves pool at depth <= 2.
+TEST(LevelEstimator, StepKeepsFineLevelsNearTheStep) {
+  const double edge = 0.3, mean = 2 * edge + (1 - edge);
+  const auto step = [edge](double s, double) { return s < edge ? 2.0 : 1.0; };
+  const std::vector<Chosen> chosen = choose_on_grid(step, 2.0, 5, 4000000, 53);
+  int far_side = 0, pooled = 0, smeared = 0;
+  for (const Chosen& c : chosen) {
+    const double truth = 0.8 * step(c.s, c.t) / mean;
+    if (std::abs(c.s - edge) > 1.0 / 16 && std::abs(c.estimate.value[0] - truth) > 0.1 * truth) ++smeared;
+    if (c.s > 0.55) ++far_side, pooled += c.depth <= 2;
+  }
+  EXPECT_EQ(smeared, 0);
+  EXPECT_GE(pooled, 0.9 * far_side);
+}
+
+// The estimator is what the Solution displays unless asked for the leaves' own fits.
+TEST(LevelEstimator, NamesParse) {
+  EXPECT_EQ(parse_estimator("levels"), Estimator::levels);
+  EXPECT_EQ(parse_estimator("leaves"), Estimator::leaves);
+  EXPECT_THROW(parse_estimator("level"), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace hmcrad

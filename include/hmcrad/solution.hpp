@@ -25,10 +25,39 @@ struct NodeFit {
 NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
                  std::uint64_t photons, double watts_per_weight, bool linear);
 
+// How a leaf's value is estimated from the tallies (docs/criteria.md, "The multi-level estimator").
+//  leaves: the leaf's own fit (its constant, or its linear fit under +linear).
+//  levels: of the chain of nodes from the patch root to the leaf, each node's linear fit evaluated at
+//          the point, the coarsest level consistent with every finer one (Lepski's method): every node
+//          counts every hit in its area since it started, so a coarse level is a mesh-independent
+//          estimate with more photons, used wherever the finer levels cannot tell it from their own.
+enum class Estimator { leaves, levels };
+Estimator parse_estimator(const std::string& name);  // "leaves" | "levels"; std::invalid_argument otherwise
+
+// One level's estimate at a patch point: the node's linear fit there and that value's variance, per
+// channel (W/m^2 and (W/m^2)^2). `usable` is false for a node with too few hits to judge its variance.
+struct LevelEstimate {
+  NodeFit fit;
+  Rgb value, variance;
+  bool usable = false;
+};
+LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
+                             const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
+                             double t);
+// Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest level j with
+// |f_j - f_k| <= kappa sqrt(v_k) for every usable finer level k (per channel, all levels from j to the
+// leaf agreeing), kappa = kLepskiKappa. Returns the chosen level's estimate and its depth.
+inline constexpr double kLepskiKappa = 3.0;
+LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
+                           const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
+                           double t, int* chosen_depth = nullptr, double kappa = kLepskiKappa);
+
 class Solution {
  public:
-  explicit Solution(RunFile file);
-  static Solution load(const std::string& path) { return Solution(read_run_file(path)); }
+  explicit Solution(RunFile file, Estimator estimator = Estimator::levels);
+  static Solution load(const std::string& path, Estimator estimator = Estimator::levels) {
+    return Solution(read_run_file(path), estimator);
+  }
 
   const Scene& scene() const { return file_.scene; }
   const RunFile& file() const { return file_; }
@@ -43,10 +72,12 @@ class Solution {
   // Per-node irradiance, indexed by NodeId (0 for nodes that are not current).
   const std::vector<Rgb>& node_irradiance() const { return node_irradiance_; }
   bool linear_elements() const { return linear_; }
+  Estimator estimator() const { return estimator_; }
 
  private:
   RunFile file_;
   bool linear_ = false;
+  Estimator estimator_;
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
 };
