@@ -45,4 +45,15 @@ set +e
 set -e
 check "--depth (a grid's) with --points exits 2" test $rc -eq 2
 check "no temporary files are left behind" bash -c "! ls *.tmp 2>/dev/null | grep -q ."
+
+# The study's targets' rows (scripts/study targets = scripts/point-study), on a tiny open-floor study.
+/usr/bin/python3 "$SRC/scripts/study" targets --scenes open-floor --seeds 2 --budgets 1e4,1e5 --uniform 3 \
+  --points 100 --paths 2000 --jobs 2 --estimators levels,leaves --hmcrad "$HMCRAD" --out study > targets.md
+check "scripts/study targets prints the targets' rows" grep -q '^| open-floor | default | <= 0.5% at 10^7 photons |' targets.md
+check "... for both estimators, with the uniform-grid comparison" \
+  bash -c "grep -q '^| open-floor | default/leaves | lower error than every uniform grid depth 3-3' targets.md"
+run=$(ls study/runs/open-floor-default-s1-n100000.h5)
+"$HMCRAD" probe "$run" --points study/reference-open-floor-n100-p2000.csv --interpolate > levels.csv
+"$HMCRAD" probe "$run" --points study/reference-open-floor-n100-p2000.csv --interpolate --estimator leaves > leaves.csv
+check "probe's default estimator (levels) differs from the leaves' own values" bash -c "! cmp -s levels.csv leaves.csv"
 finish

@@ -2,6 +2,8 @@
 
     scripts/study [--config config/study.toml] [--ci] [--jobs N] [--hmcrad BIN] [--out DIR] [--cache DIR]
     scripts/study --plot-only          # regenerate charts and tables from the existing table (= scripts/plot-study)
+    scripts/study targets [ARGS]       # the accuracy targets' rows against the point references:
+                                       # scripts/point-study ARGS (its --help lists them)
 
 1. makes (or reuses) the uniform-grid references with `mpirun hmcrad reference`;
 2. runs every (scene, criterion, seed) once, single-rank, to the largest budget with --reference: the
@@ -55,7 +57,25 @@ def parse_args(argv: list[str] | None, root: Path) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
+def targets(argv: list[str], root: Path) -> int:
+    """`study targets ARGS`: the point study (scripts/point-study), which prints the targets' rows."""
+    import runpy
+    script = root / "scripts" / "point-study"
+    if not script.exists():
+        print(f"study: {script}: missing (run scripts/study from an hmcrad checkout)", file=sys.stderr)
+        return 2
+    sys.argv = [str(script)] + argv
+    try:
+        runpy.run_path(str(script), run_name="__main__")
+    except SystemExit as e:
+        return int(e.code or 0)
+    return 0
+
+
 def main(argv: list[str] | None = None, root: Path | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["targets"]:
+        return targets(argv[1:], root or Path.cwd())
     a = parse_args(argv, root or Path.cwd())
     src = Path(a.source).resolve()
     config = Path(a.config) if a.config else src / "config" / ("study-ci.toml" if a.ci else "study.toml")
