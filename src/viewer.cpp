@@ -74,9 +74,10 @@ std::string leaves_object(const Solution& solution) {
     std::vector<Vec3> c = leaf_corners(n, p.shape);
     if (c.size() == 3) c.push_back(c.back());
     for (const Vec3& v : c) corners.add(v);
+    // Drawn: the displayed value (the estimator's); picked: the leaf's own tally and its standard error.
     const Rgb& e = solution.node_irradiance()[id];
     radiance.add(p.reflectance * e / kPi);
-    irradiance.add(e);
+    irradiance.add(node_irradiance(n, st.weight[id], scene, f.state.photons_done, f.meta.watts_per_weight));
     stderr_.add(node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, f.state.photons_done,
                                        f.meta.watts_per_weight));
     patch.add(double(n.patch));

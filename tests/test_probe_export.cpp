@@ -141,12 +141,16 @@ std::string leaf_centre_csv(const std::string& result) {
   return csv;
 }
 
+// With the leaves' own estimator, probe at leaf centres gives the file's leaf values exactly; the
+// default (multi-level) estimator pools ancestors, so it gives other values (the check could fail).
 TEST_F(ProbeExportTest, LeafCentresReturnTheLeafValues) {
   for (const char* scene : {"open-floor", "scene1"}) {
     const std::string result = std::string(scene) + ".h5";
-    std::string out, err;
-    ASSERT_EQ(probe(result, leaf_centre_csv(path(result)), "", out, err), 0) << err;
+    std::string out, err, pooled;
+    ASSERT_EQ(probe(result, leaf_centre_csv(path(result)), "--estimator leaves", out, err), 0) << err;
     expect_leaf_values_at_centres(scene, path(result), out);
+    ASSERT_EQ(probe(result, leaf_centre_csv(path(result)), "", pooled, err), 0) << err;
+    EXPECT_NE(out, pooled) << scene;
   }
 }
 
