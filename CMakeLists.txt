@@ -20,6 +20,19 @@ find_package(embree 3 REQUIRED)
 # time loading and relocating. --as-needed then keeps only the libraries the program calls.
 option(HMCRAD_STATIC_HDF5 "Link HDF5 statically (no libcurl and its dependencies at start-up)" ON)
 set(HDF5_USE_STATIC_LIBRARIES ${HMCRAD_STATIC_HDF5})
+# FindHDF5 caches what it found: a build folder configured before (or with the option flipped) would
+# keep the other kind of library, so a cached choice that disagrees with the option is forgotten.
+if(DEFINED CACHE{HDF5_C_LIBRARY_hdf5})
+  if((HMCRAD_STATIC_HDF5 AND NOT HDF5_C_LIBRARY_hdf5 MATCHES "\\.a$") OR
+     (NOT HMCRAD_STATIC_HDF5 AND HDF5_C_LIBRARY_hdf5 MATCHES "\\.a$"))
+    get_cmake_property(hmcrad_cached CACHE_VARIABLES)
+    foreach(v IN LISTS hmcrad_cached)
+      if(v MATCHES "^HDF5_")
+        unset(${v} CACHE)
+      endif()
+    endforeach()
+  endif()
+endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(OpenEXR 3 REQUIRED)
 find_package(cereal REQUIRED)
