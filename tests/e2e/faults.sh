@@ -31,6 +31,16 @@ rank_pid() {
   done
 }
 no_processes_left() { ! pgrep -f "hmcrad run .*--out $1" >/dev/null; }
+# start_held POINT:N NAME OUT ERR [ARGS...]: a 2-rank run in the background, held at fault POINT:N
+# until the file NAME is removed (HMCRAD_FAULT_HOLD); returns once it is held. pid = mpirun's.
+start_held() {
+  local spec=$1 name=$2 out=$3 err=$4
+  shift 4
+  HMCRAD_FAULT_HOLD=$spec:$WORK/$name mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
+    "$@" >"$out" 2>"$err" &
+  pid=$!
+  wait_for "$name" $pid
+}
 
 mkdir small
 if ! mount -t tmpfs -o size=2600k tmpfs small 2>/dev/null; then echo "FAIL: cannot mount a tmpfs (run the suite as root, as CI does)"; exit 1; fi
@@ -39,10 +49,7 @@ fill() { dd if=/dev/zero of=small/filler bs=4k 2>/dev/null || true; }  # until t
 
 # 1. Disk full while writing a checkpoint: the root is held as its first checkpoint (into the tmpfs)
 #    is written but not yet renamed; the disk is filled meanwhile, so the second one fails.
-HMCRAD_FAULT_HOLD=write:1:$WORK/hold1 mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out d1.h5 --checkpoint small/d1.checkpoint.h5 --checkpoint-every 1 >out1.txt 2>err1.txt &
-pid=$!
-wait_for hold1 $pid
+start_held write:1 hold1 out1.txt err1.txt --out d1.h5 --checkpoint small/d1.checkpoint.h5 --checkpoint-every 1
 fill
 rm -f hold1
 exits_within_10s $pid
@@ -73,10 +80,7 @@ mpirun -np 2 "$HMCRAD" run "$scene" "${common[@]}" --out d2.h5 --checkpoint d2.c
 check "... and resumes to the uninterrupted result" same_result ref.h5 d2.h5
 
 # 3. kill -9 of the root while it writes its third checkpoint (held after the data, before the rename).
-HMCRAD_FAULT_HOLD=write:3:$WORK/hold3 mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out k.h5 --checkpoint-every 1 >/dev/null 2>err3.txt &
-pid=$!
-wait_for hold3 $pid
+start_held write:3 hold3 /dev/null err3.txt --out k.h5 --checkpoint-every 1
 kill -9 "$(rank_pid $pid 0)"
 exits_within_10s $pid
 check "kill -9 of the root mid-checkpoint: every process exits within 10 s, non-zero" \
@@ -90,10 +94,7 @@ check "... the checkpoint before it resumes to the uninterrupted result" same_re
 check "... and the stale temporary file is cleaned" test ! -e k.checkpoint.h5.tmp
 
 # 4. SIGTERM, twice, to every rank while the root writes the final result.
-HMCRAD_FAULT_HOLD=write:1:$WORK/hold4 mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out t.h5 >/dev/null 2>err4.txt &
-pid=$!
-wait_for hold4 $pid
+start_held write:1 hold4 /dev/null err4.txt --out t.h5
 pkill -TERM -P $pid || true
 pkill -TERM -P $pid || true
 rm -f hold4
@@ -104,10 +105,7 @@ check "... no temporary file is left" bash -c "! ls ./*.tmp 2>/dev/null | grep -
 
 # 4b. SIGTERM twice to every rank while the root writes a periodic checkpoint: one stop, at the next
 #     epoch boundary, with a checkpoint that resumes to the uninterrupted result.
-HMCRAD_FAULT_HOLD=write:2:$WORK/hold4b mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out tt.h5 --checkpoint-every 1 >/dev/null 2>err4b.txt &
-pid=$!
-wait_for hold4b $pid
+start_held write:2 hold4b /dev/null err4b.txt --out tt.h5 --checkpoint-every 1
 pkill -TERM -P $pid || true
 pkill -TERM -P $pid || true
 rm -f hold4b
@@ -118,10 +116,7 @@ mpirun -np 2 "$HMCRAD" run "$scene" "${common[@]}" --out tt.h5 --resume tt.check
 check "... and resumes to the uninterrupted result" same_result ref.h5 tt.h5
 
 # 5. A rank killed while the root waits in the reduce (rank 1 held just before its 10th reduce).
-HMCRAD_FAULT_HOLD=reduce:10:$WORK/hold5 mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out r.h5 --checkpoint-every 3 >/dev/null 2>err5.txt &
-pid=$!
-wait_for hold5 $pid
+start_held reduce:10 hold5 /dev/null err5.txt --out r.h5 --checkpoint-every 3
 kill -9 "$(rank_pid $pid 1)"
 exits_within_10s $pid
 check "a rank killed mid-reduce: every process exits within 10 s, non-zero" bash -c "test $rc -ne 0 -a $rc -ne 124"
@@ -133,10 +128,7 @@ check "... the last checkpoint resumes to the uninterrupted result" same_result 
 
 # 6. A byte flipped anywhere in a checkpoint is refused on resume, naming the file. The checkpoint:
 #    a stop requested while the first periodic one is being written.
-HMCRAD_FAULT_HOLD=write:1:$WORK/hold6 mpirun -np 2 -x HMCRAD_FAULT_HOLD "$HMCRAD" run "$scene" "${common[@]}" \
-  --out f.h5 --checkpoint-every 2 >/dev/null 2>&1 &
-pid=$!
-wait_for hold6 $pid
+start_held write:1 hold6 /dev/null /dev/null --out f.h5 --checkpoint-every 2
 kill -USR1 $pid
 rm -f hold6
 wait_rc $pid
