@@ -275,8 +275,9 @@ bool raise_order(const Forest& forest, const NodeStatistics& st, NodeId id, doub
   const BasisValues norm = basis_norm(forest.cell(id) != Cell::square);
   double gain = 0;
   for (int ch = 0; ch < kChannels; ++ch) {
-    const double w = st.weight[id][ch];
-    const double v = std::max(0.0, st.weight_sq[id][ch] - w * w / photons);
+    // Var m_k ~ sum w^2 <phi_k^2> (the moments' own means are second order): unlike W's variance, no
+    // W^2 / N term to remove, which would understate the noise where a node receives a large share.
+    const double v = st.weight_sq[id][ch];
     const double m[kBasis] = {st.moment1[id][ch], st.moment2[id][ch]};
     for (int k = 0; k < kBasis; ++k) gain += m[k] * m[k] / norm[k] - 2 * v;
   }

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "hmcrad/basis.hpp"
+#include "hmcrad/polynomial_fit.hpp"
 #include "hmcrad/refine.hpp"
 
 namespace hmcrad {
@@ -60,6 +61,12 @@ Estimator parse_estimator(const std::string& name) {
   throw std::invalid_argument("unknown estimator '" + name + "': use 'levels' or 'leaves'");
 }
 
+std::string estimator_description(Estimator estimator) {
+  if (estimator == Estimator::leaves) return "leaves: each leaf's own fit";
+  return "levels: Lepski's choice (kappa " + std::to_string(int(kLepskiKappa)) + ") among the chain's fits of degree " +
+         std::to_string(kLevelFitDegree) + " from their subtrees' moments, linear where undetermined";
+}
+
 // f(x) = K (W + sum_k phi_k(x) m_k / <phi_k^2>), K = watts_per_weight / (photons x area): a sum over
 // photons of w (1 + sum_k phi_k(x) phi_k(y) / <phi_k^2>), y the hit. Its variance is estimated as
 // K^2 ((sum w^2 - W^2 / N) + sum w^2 sum_k phi_k(x)^2 / <phi_k^2>): Var W, plus each moment's
@@ -92,15 +99,40 @@ LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statist
   return out;
 }
 
-LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
-                           const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
-                           double t, int* chosen_depth, double kappa) {
+LevelEstimate level_estimate(const PolynomialFit& poly, const LevelEstimate& linear, double s, double t) {
+  if (!poly.usable) return linear;
+  LevelEstimate out;
+  out.value = poly.value(s, t);
+  out.variance = poly.variance(s, t);
+  out.fit.mean = out.value;
+  poly.gradient(s, t, out.fit.ds, out.fit.dt);
+  out.fit.linear = true;
+  out.usable = true;
+  return out;
+}
+
+std::vector<PolynomialFit> fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
+                                      std::uint64_t photons, double watts_per_weight, int degree) {
+  std::vector<PolynomialFit> fits(degree >= 2 ? forest.size() : 0);
+  for (NodeId id = 0; id < NodeId(fits.size()); ++id)
+    if (forest.role(id) != Role::preview)
+      fits[id] = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
+  return fits;
+}
+
+LevelEstimate LevelFits::at(NodeId id, double s, double t) const {
+  const LevelEstimate linear = level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
+  return fits.empty() ? linear : level_estimate(fits[id], linear, s, t);
+}
+
+LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth,
+                           double kappa) {
+  const Forest& forest = fits.forest;
   std::vector<NodeId> chain;  // leaf first
   for (NodeId id = leaf; id != kNoNode; id = forest.parent(id)) chain.push_back(id);
   std::vector<LevelEstimate> level;
   level.reserve(chain.size());
-  for (NodeId id : chain)
-    level.push_back(level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t));
+  for (NodeId id : chain) level.push_back(fits.at(id, s, t));
   // The finest usable level is the start; with none usable, the leaf's own estimate.
   std::size_t chosen = 0;
   while (chosen < level.size() && !level[chosen].usable) ++chosen;
@@ -127,6 +159,13 @@ LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistic
   return level[chosen];
 }
 
+LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
+                           const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
+                           double t, int* chosen_depth, double kappa) {
+  return choose_level(LevelFits{forest, statistics, scene, photons, watts_per_weight, {}}, leaf, s, t,
+                      chosen_depth, kappa);
+}
+
 Solution::Solution(RunFile file, Estimator estimator)
     : file_(std::move(file)), linear_(has_linear_elements(file_.meta.method)), estimator_(estimator) {
   const Forest& f = forest();
@@ -135,6 +174,9 @@ Solution::Solution(RunFile file, Estimator estimator)
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
   const std::uint64_t photons = file_.state.photons_done;
   const double wpw = file_.meta.watts_per_weight;
+  if (estimator_ == Estimator::levels)
+    level_fits_ = fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree);
+  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, level_fits_};
   for (NodeId id : f.current_nodes()) {
     if (estimator_ == Estimator::levels) {
       // The chosen level at the leaf's centroid: the value the triangulation puts at the leaf centre,
@@ -143,8 +185,7 @@ Solution::Solution(RunFile file, Estimator estimator)
       const auto centre = basis_centre(node.is_triangle());
       double s, t;
       node.patch_point(centre[0], centre[1], s, t);
-      const LevelEstimate e =
-          choose_level(f, file_.state.statistics, id, scene(), photons, wpw, s, t);
+      const LevelEstimate e = choose_level(levels, id, s, t);
       node_irradiance_[id] = e.value;
       ds[id] = e.fit.ds, dt[id] = e.fit.dt;
       continue;

@@ -10,6 +10,7 @@
 #include "forest_fixture.hpp"
 #include "hmcrad/basis.hpp"
 #include "hmcrad/errors.hpp"
+#include "hmcrad/polynomial_fit.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/solution.hpp"
 #include "hmcrad/tally.hpp"
@@ -411,7 +412,8 @@ struct Chosen {
   LevelEstimate estimate;
 };
 template <class D>
-std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t photons, std::uint64_t seed) {
+std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t photons, std::uint64_t seed,
+                                   int degree = 1) {
   const Scene scene = unit_floor();
   Tree tree(Forest::uniform(1, depth));
   EpochTally tally;
@@ -419,11 +421,13 @@ std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t ph
   std::mt19937_64 rng(seed);
   shoot_density(d, peak, tree.f, tally, photons, rng);
   tree.st.add(tree.f, tally);
+  const std::vector<PolynomialFit> fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, degree);
+  const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, fits};
   std::vector<Chosen> out;
   for (NodeId id : tree.f.current_nodes()) {
     const Node n = tree.f.node(id);
     Chosen c{id, n.s0() + 0.5 * n.size(), n.t0() + 0.5 * n.size(), 0, {}};
-    c.estimate = choose_level(tree.f, tree.st, id, scene, photons, 1.0, c.s, c.t, &c.depth);
+    c.estimate = choose_level(levels, id, c.s, c.t, &c.depth);
     out.push_back(c);
   }
   return out;
@@ -434,11 +438,15 @@ std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t ph
 // for nearly every leaf (a false alarm needs a 3-sigma difference: P ~ 0.3% per comparison, 5 a leaf):
 // require 90%. The z-scores (value - E) / sqrt(v) of the chosen estimates: RMS in [0.5, 1.5] (they are
 // nearly all the same root estimate, so one z: |z| < 1.5 is 87%; the bound allows for the few fine ones),
-// mean error within 4 of the chosen estimates' mean standard deviation.
+// mean error within 4 of the chosen estimates' mean standard deviation. The same for the levels' linear
+// fits alone (degree 1) and for their cubic fits (kLevelFitDegree), whose stated variance comes from the
+// pooled w^2 density (polynomial_fit.hpp): exact here, where every hit weighs 1.
 TEST(LevelEstimator, FlatLightIsUnbiasedAndCoarse) {
   const auto flat = [](double, double) { return 1.0; };
+  for (int degree : {1, kLevelFitDegree})
   for (std::uint64_t seed : {31, 32, 33}) {
-    const std::vector<Chosen> chosen = choose_on_grid(flat, 1.0, 5, 1000000, seed);
+    SCOPED_TRACE("degree " + std::to_string(degree));
+    const std::vector<Chosen> chosen = choose_on_grid(flat, 1.0, 5, 1000000, seed, degree);
     double err = 0, sd = 0, z2 = 0;
     int coarse = 0;
     for (const Chosen& c : chosen) {
@@ -477,18 +485,98 @@ TEST(LevelEstimator, LinearRampPicksCoarseLevels) {
 // is more than two leaf widths (1/16) from the step is within 10% of the truth (5.5 of the leaf's
 // standard deviations, more than kappa plus noise); on the far side (centre s > 0.55, where the depth-1
 // cell holds no step) at least 90% of the leaves pool at depth <= 2.
+// The same bounds hold for the cubic fits: a cubic cannot bend round a step either.
 TEST(LevelEstimator, StepKeepsFineLevelsNearTheStep) {
   const double edge = 0.3, mean = 2 * edge + (1 - edge);
   const auto step = [edge](double s, double) { return s < edge ? 2.0 : 1.0; };
-  const std::vector<Chosen> chosen = choose_on_grid(step, 2.0, 5, 4000000, 53);
-  int far_side = 0, pooled = 0, smeared = 0;
-  for (const Chosen& c : chosen) {
-    const double truth = 0.8 * step(c.s, c.t) / mean;
-    if (std::abs(c.s - edge) > 1.0 / 16 && std::abs(c.estimate.value[0] - truth) > 0.1 * truth) ++smeared;
-    if (c.s > 0.55) ++far_side, pooled += c.depth <= 2;
+  for (int degree : {1, kLevelFitDegree}) {
+    SCOPED_TRACE("degree " + std::to_string(degree));
+    const std::vector<Chosen> chosen = choose_on_grid(step, 2.0, 5, 4000000, 53, degree);
+    int far_side = 0, pooled = 0, smeared = 0;
+    for (const Chosen& c : chosen) {
+      const double truth = 0.8 * step(c.s, c.t) / mean;
+      if (std::abs(c.s - edge) > 1.0 / 16 && std::abs(c.estimate.value[0] - truth) > 0.1 * truth) ++smeared;
+      if (c.s > 0.55) ++far_side, pooled += c.depth <= 2;
+    }
+    EXPECT_EQ(smeared, 0);
+    EXPECT_GE(pooled, 0.9 * far_side);
   }
-  EXPECT_EQ(smeared, 0);
-  EXPECT_GE(pooled, 0.9 * far_side);
+}
+
+// ---- polynomial fits from the subtree's moments (fit_polynomial) ----------------------------------
+
+// Noiseless tallies of an irradiance E over three epochs of an adaptive forest: every deepest node d
+// of the structure of the epoch receives n a_d mean_d(E) as W and n a_d mean_d(E phi_k) as m_k (n photons,
+// a_d its area fraction: watts_per_weight 1, patch area 1, so node_irradiance is mean_d(E)). The root's and
+// the ancestors' tallies come from NodeStatistics::add (children mapped into each ancestor's basis), the
+// splits between epochs make residuals of different photon spans at every level.
+template <class E>
+void noiseless_epoch(Tree& tree, E e, std::uint64_t photons) {
+  const auto [x, wq] = std::pair{std::array<double, 4>{-0.8611363115940526, -0.3399810435848563,
+                                                       0.3399810435848563, 0.8611363115940526},
+                                 std::array<double, 4>{0.3478548451374538, 0.6521451548625461,
+                                                       0.6521451548625461, 0.3478548451374538}};
+  for (NodeId id = 0; id < NodeId(tree.f.size()); ++id) {
+    if (tree.f.has_children(id)) continue;
+    const Node n = tree.f.node(id);
+    double mean = 0, m1 = 0, m2 = 0;  // Gauss-Legendre 4 x 4: exact to degree 7 in each of a, b
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) {
+        const double a = 0.5 * (x[i] + 1), b = 0.5 * (x[j] + 1), w = 0.25 * wq[i] * wq[j];
+        double s, t;
+        n.patch_point(a, b, s, t);
+        mean += w * e(s, t), m1 += w * e(s, t) * (a - 0.5), m2 += w * e(s, t) * (b - 0.5);
+      }
+    const double k = double(photons) * n.area_fraction();
+    tree.st.add(tree.f, id, 1000, Rgb(1, 1, 1) * (k * mean), Rgb(1, 1, 1) * k, Rgb(1, 1, 1) * (k * m1),
+                Rgb(1, 1, 1) * (k * m2));
+  }
+}
+
+// Exact on a polynomial of its degree: a cubic's fit on the root and on a depth-1 node, and a quadratic's
+// fit of degree 2, reproduce the irradiance at every point of the node to 1e-9 (rounding only), although
+// no single node's moments determine a cubic.
+TEST(PolynomialFit, ExactOnItsDegreeFromNoiselessTallies) {
+  const Scene scene = unit_floor();
+  const auto cubic = [](double s, double t) {
+    return 2 + 0.7 * s - 0.4 * t + 1.1 * s * s - 0.8 * s * t + 0.3 * t * t + 0.9 * s * s * s - 0.6 * s * s * t +
+           0.5 * s * t * t - 0.7 * t * t * t;
+  };
+  const auto quadratic = [](double s, double t) { return 1 + 0.5 * s - 0.9 * t + 0.8 * s * s - 0.3 * s * t + 0.6 * t * t; };
+  for (int degree : {2, 3}) {
+    SCOPED_TRACE("degree " + std::to_string(degree));
+    const auto e = [&](double s, double t) { return degree == 3 ? cubic(s, t) : quadratic(s, t); };
+    Tree tree(Forest::adaptive(1, 6));
+    noiseless_epoch(tree, e, 1000000);
+    tree.split(tree.root(0), 1000000);
+    noiseless_epoch(tree, e, 2000000);
+    const NodeId child = tree.first_child(tree.root(0)) + 2;
+    tree.split(child, 3000000);
+    tree.split(tree.first_child(child) + 1, 3000000);
+    noiseless_epoch(tree, e, 3000000);
+    for (NodeId id : {tree.root(0), child}) {
+      const PolynomialFit fit = fit_polynomial(tree.f, tree.st, id, scene, 6000000, 1.0, degree);
+      ASSERT_TRUE(fit.usable) << "node " << id;
+      const Node n = tree.f.node(id);
+      for (double a : {0.0, 0.13, 0.5, 0.77, 1.0})
+        for (double b : {0.0, 0.31, 0.62, 1.0}) {
+          double s, t;
+          n.patch_point(a, b, s, t);
+          EXPECT_NEAR(fit.value(s, t)[1], e(s, t), 1e-9 * e(s, t)) << "node " << id << " at " << s << ", " << t;
+        }
+    }
+  }
+}
+
+// One node's own moments hold three functionals: a cubic is not determined by a leaf without children
+// (a uniform grid's leaf), so its fit is not usable and the levels fall back to the linear fit.
+TEST(PolynomialFit, UndeterminedWithoutASubtree) {
+  const Scene scene = unit_floor();
+  Tree tree(Forest::uniform(1, 2));
+  noiseless_epoch(tree, [](double, double) { return 1.0; }, 1000000);
+  const NodeId leaf = tree.f.current_nodes().back();
+  EXPECT_FALSE(fit_polynomial(tree.f, tree.st, leaf, scene, 1000000, 1.0, 3).usable);
+  EXPECT_TRUE(fit_polynomial(tree.f, tree.st, tree.root(0), scene, 1000000, 1.0, 3).usable);
 }
 
 // The estimator is what the Solution displays unless asked for the leaves' own fits.

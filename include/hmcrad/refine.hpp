@@ -35,9 +35,10 @@ bool has_linear_elements(const std::string& method);
 
 // Raise the order of leaf `id` from constant to linear? The fit's coefficients c_k = m_k / (W <phi_k^2>)
 // (relative to the mean) are unbiased; keeping them removes the squared bias m_k^2 / <phi_k^2> per
-// channel and adds their noise Var m_k / <phi_k^2> ~ V, where V = sum w^2 - W^2 / photons is the
-// variance of the weight sum. Since E[m^2] = m^2 + Var m, the predicted gain is m^2 / <phi^2> - 2 V,
-// summed over both functions and the channels; raise where it is positive. `photons`: since the node's start.
+// channel and adds their noise Var m_k / <phi_k^2> ~ V, where V = sum w^2 (Var m_k = sum w^2 <phi_k^2>
+// up to the moments' squared means, which are second order). Since E[m^2] = m^2 + Var m, the predicted
+// gain is m^2 / <phi^2> - 2 V, summed over both functions and the channels; raise where it is positive.
+// `photons`: since the node's start; a node with none stays constant.
 bool raise_order(const Forest& forest, const NodeStatistics& statistics, NodeId id, double photons);
 
 // The paper's Table 1 followed by the original stage: (300,33%) (600,22%) (1200,16%) (2400,11%) (4800,6%).

@@ -1,12 +1,15 @@
 #pragma once
 // The answer a run produced, ready to evaluate anywhere on the diffuse surfaces: per patch the
 // piecewise-constant irradiance of the current leaves and its T-vertex-free interpolation (paper
-// section 5); for a method with linear elements (+linear) the interpolation blends the leaves' linear
-// fits (triangulate.hpp). Everything after a run (probe, render, export, error) reads a result through this.
+// section 5) of the values the estimator gives the leaves (by default the multi-level estimator, each
+// leaf's value and gradient at its centre from the chosen level's fit). Everything after a run (probe,
+// render, export, error) reads a result through this.
+#include <span>
 #include <string>
 #include <vector>
 
 #include "hmcrad/io/results.hpp"
+#include "hmcrad/polynomial_fit.hpp"
 #include "hmcrad/statistics.hpp"
 #include "hmcrad/triangulate.hpp"
 
@@ -27,27 +30,57 @@ NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId 
 
 // How a leaf's value is estimated from the tallies (docs/criteria.md, "The multi-level estimator").
 //  leaves: the leaf's own fit (its constant, or its linear fit under +linear).
-//  levels: of the chain of nodes from the patch root to the leaf, each node's linear fit evaluated at
-//          the point, the coarsest level consistent with every finer one (Lepski's method): every node
+//  levels: of the chain of nodes from the patch root to the leaf, each node's fit evaluated at the
+//          point, the coarsest level consistent with every finer one (Lepski's method): every node
 //          counts every hit in its area since it started, so a coarse level is a mesh-independent
 //          estimate with more photons, used wherever the finer levels cannot tell it from their own.
+//          A node's fit is its cubic fitted to its subtree's moments (polynomial_fit.hpp), or its own
+//          linear fit where the cubic is not determined (few hits, a triangle cell).
 enum class Estimator { leaves, levels };
 Estimator parse_estimator(const std::string& name);  // "leaves" | "levels"; std::invalid_argument otherwise
+// One line naming the estimator and its parameters (the results file's /mesh attribute `estimator`).
+std::string estimator_description(Estimator estimator);
 
-// One level's estimate at a patch point: the node's linear fit there and that value's variance, per
-// channel (W/m^2 and (W/m^2)^2). `usable` is false for a node with too few hits to judge its variance.
+// One level's estimate at a patch point: the node's fit there and that value's variance, per channel
+// (W/m^2 and (W/m^2)^2); fit.ds, fit.dt its gradient there. `usable` is false for a node with too few
+// hits to judge its variance.
 struct LevelEstimate {
   NodeFit fit;
   Rgb value, variance;
   bool usable = false;
 };
+// The node's own linear fit at (s, t).
 LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
                              double t);
+// A polynomial fit at (s, t), or `linear` where the fit is not usable.
+LevelEstimate level_estimate(const PolynomialFit& poly, const LevelEstimate& linear, double s, double t);
+
 // Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest level j with
 // |f_j - f_k| <= kappa sqrt(v_k) for every usable finer level k (per channel, all levels from j to the
 // leaf agreeing), kappa = kLepskiKappa. Returns the chosen level's estimate and its depth.
 inline constexpr double kLepskiKappa = 3.0;
+// The degree of the levels' fits the display uses (measured against 2 and the linear fits alone:
+// docs/criteria.md, "Higher-order fits from the subtree").
+inline constexpr int kLevelFitDegree = 3;
+
+// Every level's polynomial fit of `degree` from its subtree (polynomial_fit.hpp), by NodeId; degree < 2:
+// none (the linear fits alone). Previews get none: they are never a level of a leaf's chain.
+std::vector<PolynomialFit> fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
+                                      std::uint64_t photons, double watts_per_weight, int degree);
+// The levels' estimators of one solution: a node's polynomial fit where usable, its linear fit otherwise.
+struct LevelFits {
+  const Forest& forest;
+  const NodeStatistics& statistics;
+  const Scene& scene;
+  std::uint64_t photons;
+  double watts_per_weight;
+  std::span<const PolynomialFit> fits;  // by NodeId; empty: linear fits only
+  LevelEstimate at(NodeId id, double s, double t) const;
+};
+LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth = nullptr,
+                           double kappa = kLepskiKappa);
+// The same with the linear fits alone.
 LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
                            const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
                            double t, int* chosen_depth = nullptr, double kappa = kLepskiKappa);
@@ -78,6 +111,7 @@ class Solution {
   RunFile file_;
   bool linear_ = false;
   Estimator estimator_;
+  std::vector<PolynomialFit> level_fits_;  // levels: every node's cubic fit (kLevelFitDegree)
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
 };

@@ -259,6 +259,7 @@ void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, con
   g.write("triangles", triangles, 3);
   g.write("patch", patch_of);
   g.write("leaf", leaf_of);
+  g.set_attr("estimator", estimator_description(solution.estimator()));
 }
 
 // Four rows per leaf; a triangular leaf leaves the fourth NaN.
