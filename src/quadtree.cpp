@@ -75,7 +75,81 @@ NodeId Forest::add_children(NodeId parent, Role role, std::uint64_t photon_now) 
     push(child);
   }
   first_child_[parent] = first;
+  lookup_added(parent);
   return first;
+}
+
+NodeId Forest::add_root(int patch, Cell cell) {
+  const NodeId root = push(make_root(patch, cell));
+  roots_.push_back(root);
+  LookupPatch p;
+  p.root = root;
+  p.cell = cell;
+  p.nodes = 1;
+  p.offset = static_cast<std::uint32_t>(lookup_.size());
+  lookup_.push_back(root);  // k = 0: the root holds the patch
+  lookup_patch_.push_back(p);
+  return root;
+}
+
+// ---- the descent's lookup table (see LookupPatch in the header) ---------------------------------
+
+// The descent (descend_square in the header), square roots: child index c of a point against a
+// node's midlines: s-high adds 1, t-high adds 2. A point on a midline goes high, so s == 1 ends in the
+// last cell. Computed by bits: with S = floor(s 2^30) (s == 1 taken as 2^30 - 1), a node at depth d
+// that contains s has ix = S >> (30 - d), and s is on the high side of its s-midline exactly when bit
+// 29 - d of S is set (s >= (2 ix + 1) / 2^(d+1) <=> floor(s 2^(d+1)) = 2 ix + 1; scaling by a power
+// of two is exact). Likewise the table cell at depth k that holds s is S >> (30 - k). Triangle roots:
+// see descend() in the header.
+
+namespace {
+
+// The table depth a square patch wants: up to its deepest node, while 4^k <= 2 nodes, at most `cap`.
+int wanted_lookup_depth(std::uint32_t nodes, int deepest, int cap) {
+  int k = 0;
+  while (k < std::min(cap, deepest) && (std::uint64_t(1) << (2 * (k + 1))) <= 2 * std::uint64_t(nodes)) ++k;
+  return k;
+}
+
+}  // namespace
+
+// Children were just added below `parent`: they are now the deepest nodes holding the table cells
+// inside them (their parent held those before), so only those entries change, unless k grows.
+void Forest::lookup_added(NodeId parent) {
+  const int patch = patch_[parent];
+  LookupPatch& p = lookup_patch_[std::size_t(patch)];
+  const int depth = depth_[parent] + 1;
+  p.nodes += 4;
+  p.deepest = static_cast<std::uint8_t>(std::max<int>(p.deepest, depth));
+  if (p.cell != Cell::square) return;
+  const int k = wanted_lookup_depth(p.nodes, p.deepest, kLookupDepth);
+  if (k > p.k) return rebuild_lookup(patch, k);
+  if (depth > p.k) return;  // the children are below the table: its entries stand
+  const int span = p.k - depth;
+  for (NodeId child = first_child_[parent]; child < first_child_[parent] + 4; ++child) {
+    const std::uint32_t x0 = ix_[child] << span, y0 = iy_[child] << span;
+    for (std::uint32_t y = y0; y < y0 + (1u << span); ++y)
+      for (std::uint32_t x = x0; x < x0 + (1u << span); ++x) lookup_[p.offset + (y << p.k) + x] = child;
+  }
+}
+
+// A new table of depth k for a square patch, each entry by the descent from the root (stopping at
+// depth k), appended to lookup_; the patch's old table is no longer used.
+void Forest::rebuild_lookup(int patch, int k) {
+  LookupPatch& p = lookup_patch_[std::size_t(patch)];
+  const std::uint32_t side = 1u << k;
+  if (lookup_.size() + std::size_t(side) * side > UINT32_MAX) throw std::length_error("forest lookup table too large");
+  p.k = static_cast<std::uint8_t>(k);
+  p.offset = static_cast<std::uint32_t>(lookup_.size());
+  for (std::uint32_t y = 0; y < side; ++y)
+    for (std::uint32_t x = 0; x < side; ++x) {
+      NodeId id = p.root;
+      for (int d = 0; d < k && first_child_[id] != kNoNode; ++d) {
+        const int bit = k - 1 - d;
+        id = first_child_[id] + NodeId(((x >> bit) & 1u) | (((y >> bit) & 1u) << 1));
+      }
+      lookup_.push_back(id);
+    }
 }
 
 Forest Forest::adaptive(int patch_count, int max_depth, int min_depth) {
@@ -93,8 +167,7 @@ Forest Forest::adaptive(const std::vector<Cell>& roots, int max_depth, const std
   Forest f;
   f.max_depth_ = max_depth;
   for (int p = 0; p < patch_count; ++p) {
-    const NodeId root = f.push(make_root(p, roots[std::size_t(p)]));
-    f.roots_.push_back(root);
+    const NodeId root = f.add_root(p, roots[std::size_t(p)]);
     if (max_depth > 0) f.add_children(root, Role::preview, 0);
   }
   // Start below the root where asked: current nodes above their patch's start depth are split, level
@@ -113,8 +186,7 @@ Forest Forest::uniform(const std::vector<Cell>& roots, int depth) {
   Forest f;
   f.max_depth_ = depth;
   for (int p = 0; p < patch_count; ++p) {
-    const NodeId root = f.push(make_root(p, roots[std::size_t(p)]));
-    f.roots_.push_back(root);
+    const NodeId root = f.add_root(p, roots[std::size_t(p)]);
     // Breadth first: the ids of a patch's nodes are ordered by depth.
     for (NodeId id = root; id < static_cast<NodeId>(f.size()); ++id) {
       if (f.depth_[id] == depth) continue;
@@ -123,20 +195,6 @@ Forest Forest::uniform(const std::vector<Cell>& roots, int depth) {
     }
   }
   return f;
-}
-
-// Square roots: child index c of a point against a node's midlines: s-high adds 1, t-high adds 2. A point on a
-// midline goes high, so s == 1 ends in the last cell. Computed by bits: with S = floor(s 2^30) (s == 1
-// taken as 2^30 - 1), a node at depth d that contains s has ix = S >> (30 - d), and s is on the high
-// side of its s-midline exactly when bit 29 - d of S is set (s >= (2 ix + 1) / 2^(d+1) <=>
-// floor(s 2^(d+1)) = 2 ix + 1; scaling by a power of two is exact). Before, the comparisons with
-// s_mid = (2 ix + 1) / 2^(d+1) put two divisions per level on the descent's dependency chain; the
-// nodes found are the same (docs/performance.md). Triangle roots: see descend() in the header.
-NodeId Forest::locate(int patch, double s, double t) const {
-  const NodeId root = roots_.at(patch);
-  return descend(
-      root, cell_[root], s, t, [this](NodeId id) { return first_child_[id] != kNoNode; },
-      [this](NodeId id, int c) { return first_child_[id] + NodeId(c); });
 }
 
 void Forest::split(NodeId id, std::uint64_t photon_now) {
@@ -283,6 +341,20 @@ Forest Forest::from_nodes(const std::vector<Node>& nodes, int patch_count, int m
     if (area[p] != std::uint64_t(1) << (2 * max_depth))
       throw std::runtime_error("corrupt quad-tree: current nodes do not tile patch " + std::to_string(p));
   for (const Node& n : nodes) f.push(n);
+  f.lookup_patch_.resize(std::size_t(patch_count));
+  for (int p = 0; p < patch_count; ++p) {
+    f.lookup_patch_[std::size_t(p)].root = f.roots_[std::size_t(p)];
+    f.lookup_patch_[std::size_t(p)].cell = f.cell_[std::size_t(f.roots_[std::size_t(p)])];
+  }
+  for (const Node& n : nodes) {
+    LookupPatch& lp = f.lookup_patch_[std::size_t(n.patch)];
+    ++lp.nodes;
+    lp.deepest = std::max(lp.deepest, n.depth);
+  }
+  for (int p = 0; p < patch_count; ++p) {
+    const LookupPatch& lp = f.lookup_patch_[std::size_t(p)];
+    f.rebuild_lookup(p, lp.cell == Cell::square ? wanted_lookup_depth(lp.nodes, lp.deepest, kLookupDepth) : 0);
+  }
   return f;
 }
 

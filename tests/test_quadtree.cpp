@@ -2,6 +2,7 @@
 // splits (current layer tiles each patch, hits add up, ids are stable), plus validation of stored nodes.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -453,6 +454,73 @@ namespace {
 
 // min_depth: the current layer starts uniformly at that depth, each node gauged by its previews, and
 // the structure is the one a sequence of splits at photon 0 would give (so it validates and round-trips).
+// Forest::locate starts square patches' descents from its lookup table; the node (and the point's own
+// coordinates in it) must be exactly those of the plain descent from the root. Checked on a forest
+// grown by uneven random splits to depth 9 (so the tables grow and are rewritten split by split), with
+// triangle patches beside the squares, after every split and after from_nodes, at random points, on
+// the edges of every cell down to depth 11 and just below them, at 0, 1, outside [0, 1] and NaN.
+TEST(Forest, LocateByTheLookupTableFindsTheDescentsNode) {
+  constexpr int kMaxDepth = 9;
+  const std::vector<Cell> roots{Cell::square, Cell::triangle, Cell::square, Cell::square};
+  Forest f = Forest::adaptive(roots, kMaxDepth, {0, 0, 1, 2});
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto coordinate = [&] {
+    switch (rng() % 6) {
+      case 0: {  // a cell edge at some depth, or just below it
+        const int depth = int(rng() % 12);
+        const double edge = double(rng() % ((1u << depth) + 1)) / double(1u << depth);
+        return rng() % 2 ? edge : std::nextafter(edge, -1.0);
+      }
+      case 1: {
+        const double specials[] = {0.0, 1.0, -0.25, 1.5, std::numeric_limits<double>::quiet_NaN(), 1e-300};
+        return specials[rng() % 6];
+      }
+      default: return u(rng);
+    }
+  };
+  const auto check = [&](const Forest& forest, int queries) {
+    const NodeId* first_child = forest.first_children().data();
+    for (int q = 0; q < queries; ++q) {
+      const int patch = int(rng() % roots.size());
+      const double s = coordinate(), t = coordinate();
+      std::array<double, 2> got_local{}, want_local{};
+      const NodeId got = forest.locate(patch, s, t, &got_local);
+      const NodeId want = descend(
+          forest.root(patch), forest.cell(forest.root(patch)), s, t,
+          [first_child](NodeId id) { return first_child[id] != kNoNode; },
+          [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); }, &want_local);
+      ASSERT_EQ(got, want) << "patch " << patch << " s " << s << " t " << t;
+      ASSERT_EQ(got_local, want_local) << "patch " << patch << " s " << s << " t " << t;
+      ASSERT_EQ(forest.locate(patch, s, t), want);
+      // The table's entry is the found node's ancestor at the table's depth (or the node itself, a
+      // leaf above it): an entry left stale by a split would still find the node, only slower.
+      NodeId ancestor = want;
+      while (forest.depth(ancestor) > forest.lookup_depth(patch)) ancestor = forest.parent(ancestor);
+      ASSERT_EQ(forest.lookup_start(patch, s, t), ancestor) << "patch " << patch << " s " << s << " t " << t;
+    }
+  };
+  check(f, 2000);
+  // Splits near a few focus points, so some patches grow deep and narrow (small tables) and others
+  // broad; the comparison can fail on any entry a split forgets to rewrite.
+  const double focus[][2] = {{0.3, 0.7}, {0.5, 0.5}, {0.999, 0.001}};
+  for (int step = 0; step < 400; ++step) {
+    const int patch = int(rng() % roots.size());
+    const auto& point = focus[rng() % 3];
+    const double s = rng() % 3 ? point[0] + 0.02 * (u(rng) - 0.5) : u(rng);
+    const double t = rng() % 3 ? point[1] + 0.02 * (u(rng) - 0.5) : u(rng);
+    const NodeId leaf = f.locate(patch, s, t);
+    const NodeId current = f.parent(leaf);
+    if (current == kNoNode || f.role(current) != Role::current || !f.has_children(current)) continue;
+    f.split(current, 0);
+    check(f, 200);
+  }
+  EXPECT_GT(f.nodes_per_depth()[std::size_t(kMaxDepth)], 0u);  // the splits reached the depth limit
+  EXPECT_GE(f.lookup_depth(0), 3);  // and the tables grew: the comparison covers their rewrites
+  check(Forest::from_nodes(f.nodes(), int(roots.size()), kMaxDepth), 20000);
+  check(Forest::uniform(roots, 6), 5000);
+}
+
 TEST(Forest, AdaptiveMinDepthStartsTheCurrentLayerDeeper) {
   for (int min_depth : {1, 2, 3}) {
     const Forest f = Forest::adaptive(2, 8, min_depth);

@@ -91,11 +91,33 @@ struct Node {
   bool operator==(const Node&) const = default;
 };
 
+// The fixed-point coordinate of the descent: S = floor(s 2^30), s clamped into [0, 1] (NaN to 0).
+inline std::uint32_t descent_fixed(double x) {
+  constexpr std::uint32_t kOne = 1u << kMaxTreeDepth;
+  if (!(x >= 0.0)) return 0u;  // also NaN
+  return x >= 1.0 ? kOne : static_cast<std::uint32_t>(x * 0x1p30);
+}
+
+// The square descent from `id`, a node at `depth` that contains (S, T) (S, T < 2^30): the child at
+// depth d is bit 29 - d of S plus twice that of T. With `local`, the point's own coordinates in the
+// node found: the bits below its depth, in units of 2^-(30 - depth) of its side.
+template <class Id, class HasChildren, class Child>
+Id descend_square(Id id, int depth, std::uint32_t S, std::uint32_t T, HasChildren&& has_children, Child&& child,
+                  std::array<double, 2>* local = nullptr) {
+  int bit = kMaxTreeDepth - 1 - depth;
+  for (; has_children(id); --bit) id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
+  if (local) {
+    const std::uint32_t n = 1u << (bit + 1), mask = n - 1;
+    *local = {double(S & mask) / double(n), double(T & mask) / double(n)};
+  }
+  return id;
+}
+
 // The descent from a root to the deepest node containing (s, t), by exact integer arithmetic on
 // S = floor(s 2^30), T = floor(t 2^30) (s, t clamped into the root's cell). has_children(id) and
-// child(id, c) walk the caller's tree: Forest::locate, TallySink::locate and the triangulation's lookup
-// tree share this with their own arrays.
-// Square roots (see src/quadtree.cpp): the child at depth d is bit 29 - d of S plus twice that of T.
+// child(id, c) walk the caller's tree: Forest::locate and the triangulation's lookup tree share this
+// with their own arrays.
+// Square roots (why by bits: src/quadtree.cpp): descend_square from the root.
 // Triangle roots, in the node's own integer coordinates (S, T >= 0, S + T <= n, n = 2^(30 - d)) with
 // h = n / 2: S >= h -> child 1 (S -= h); else T >= h -> child 2 (T -= h); else S + T < h -> child 0;
 // else child 3, whose own coordinates are (h - S, h - T) (it is rotated 180 degrees). A point on a
@@ -106,23 +128,9 @@ template <class Id, class HasChildren, class Child>
 Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Child&& child,
            std::array<double, 2>* local = nullptr) {
   constexpr std::uint32_t kOne = 1u << kMaxTreeDepth;
-  const auto fixed = [](double x) {
-    if (!(x >= 0.0)) return 0u;  // also NaN
-    return x >= 1.0 ? kOne : static_cast<std::uint32_t>(x * 0x1p30);
-  };
-  std::uint32_t S = fixed(s), T = fixed(t);
-  if (root == Cell::square) {
-    S = std::min(S, kOne - 1);  // s == 1 ends in the last cell
-    T = std::min(T, kOne - 1);
-    int bit = kMaxTreeDepth - 1;
-    for (; has_children(id); --bit) id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
-    if (local) {
-      // The bits below the node's depth: its own coordinates, in units of 2^-(bit + 1) of its side.
-      const std::uint32_t n = 1u << (bit + 1), mask = n - 1;
-      *local = {double(S & mask) / double(n), double(T & mask) / double(n)};
-    }
-    return id;
-  }
+  std::uint32_t S = descent_fixed(s), T = descent_fixed(t);
+  if (root == Cell::square)  // s == 1 ends in the last cell
+    return descend_square(id, 0, std::min(S, kOne - 1), std::min(T, kOne - 1), has_children, child, local);
   T = std::min(T, kOne - S);
   std::uint32_t n = kOne;  // the node's side in the integer coordinates
   for (std::uint32_t h = kOne / 2; has_children(id); h /= 2, n /= 2) {
@@ -180,9 +188,17 @@ class Forest {
   const std::vector<NodeId>& first_children() const { return first_child_; }
   const std::vector<NodeId>& roots() const { return roots_; }
 
+  Cell root_cell(int patch) const { return lookup_patch_[std::size_t(patch)].cell; }
+
   // The deepest existing node containing (s, t) on `patch` (s, t clamped to [0,1], and for a triangle
-  // patch t lowered until s + t <= 1).
-  NodeId locate(int patch, double s, double t) const;
+  // patch t lowered until s + t <= 1): the node descend() finds from the patch's root. With `local`,
+  // also the point's own coordinates in that node (see descend). Square patches start the descent
+  // from the lookup table below instead of the root; the node found is the same.
+  NodeId locate(int patch, double s, double t, std::array<double, 2>* local = nullptr) const;
+  // The lookup table's depth on a patch (0 for triangle patches) and the node locate starts from (for
+  // the tests: it must be the found node's ancestor at that depth, or the node itself above it).
+  int lookup_depth(int patch) const { return lookup_patch_.at(std::size_t(patch)).k; }
+  NodeId lookup_start(int patch, double s, double t) const;
 
   // Split a current node: its preview children become current, and new preview children (starting
   // at photon_now) are created below each unless at the depth limit. Splits are applied in the same
@@ -201,7 +217,10 @@ class Forest {
 
  private:
   NodeId push(const Node& n);
+  NodeId add_root(int patch, Cell cell);
   NodeId add_children(NodeId parent, Role role, std::uint64_t photon_now);
+  void lookup_added(NodeId parent);
+  void rebuild_lookup(int patch, int k);
 
   std::vector<NodeId> parent_, first_child_;
   std::vector<std::int32_t> patch_;
@@ -212,6 +231,48 @@ class Forest {
   std::vector<std::uint64_t> start_photon_;
   std::vector<NodeId> roots_;
   int max_depth_ = 0;
+
+  // The descent's shortcut on square patches. A hit's node used to be found from the patch's root,
+  // one dependent load of first_child per level (up to max_depth of them). Each square patch keeps a
+  // 2^k x 2^k table: entry (T >> (30 - k)) 2^k + (S >> (30 - k)) is the deepest node whose cell holds
+  // that whole table cell (a node of depth k, or a leaf above it); the descent finishes from there.
+  // k grows with the patch's deepest node, while 4^k <= 2 (the patch's nodes) (about 11 bytes a node)
+  // and k <= kLookupDepth. Kept up to date in add_children: a split rewrites only the entries under
+  // its new nodes, and a patch's table is rebuilt only when its k grows (the old one is left unused in
+  // lookup_: at most a third more). Triangle patches descend from the root.
+  static constexpr int kLookupDepth = 8;
+  struct LookupPatch {
+    NodeId root = kNoNode;
+    Cell cell = Cell::square;
+    std::uint8_t k = 0;        // the table's depth
+    std::uint8_t deepest = 0;  // of the patch's nodes
+    std::uint32_t offset = 0;  // of its table in lookup_
+    std::uint32_t nodes = 0;   // on the patch
+  };
+  std::vector<LookupPatch> lookup_patch_;
+  std::vector<NodeId> lookup_;
 };
+
+inline NodeId Forest::locate(int patch, double s, double t, std::array<double, 2>* local) const {
+  const LookupPatch& p = lookup_patch_.at(std::size_t(patch));
+  const NodeId* first_child = first_child_.data();
+  const auto has_children = [first_child](NodeId id) { return first_child[id] != kNoNode; };
+  const auto child = [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); };
+  if (p.cell != Cell::square) return descend(p.root, p.cell, s, t, has_children, child, local);
+  constexpr std::uint32_t kLast = (1u << kMaxTreeDepth) - 1;  // s == 1 ends in the last cell
+  const std::uint32_t S = std::min(descent_fixed(s), kLast), T = std::min(descent_fixed(t), kLast);
+  const int shift = kMaxTreeDepth - p.k;
+  const NodeId start = lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+  return descend_square(start, depth_[std::size_t(start)], S, T, has_children, child, local);
+}
+
+inline NodeId Forest::lookup_start(int patch, double s, double t) const {
+  const LookupPatch& p = lookup_patch_.at(std::size_t(patch));
+  if (p.cell != Cell::square) return p.root;
+  constexpr std::uint32_t kLast = (1u << kMaxTreeDepth) - 1;
+  const std::uint32_t S = std::min(descent_fixed(s), kLast), T = std::min(descent_fixed(t), kLast);
+  const int shift = kMaxTreeDepth - p.k;
+  return lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+}
 
 }  // namespace hmcrad

@@ -9,9 +9,9 @@
 
 namespace hmcrad {
 
-// The descent reads only the forest's first_child array (4 bytes a node: for a scene1 forest of 10^6
-// photons 76 kB, which stays in cache). The forest must not change while the sink is in use (splits
-// happen between epochs); several sinks, one per thread, may read one forest at once.
+// The descent is Forest::locate's (its lookup table, then first_child, 4 bytes a node: for a scene1
+// forest of 10^6 photons 76 kB, which stays in cache). The forest must not change while the sink is in
+// use (splits happen between epochs); several sinks, one per thread, may read one forest at once.
 class TallySink : public HitSink {
  public:
   TallySink(const Forest& forest, EpochTally& tally) : forest_(forest), tally_(tally) {}
@@ -33,26 +33,15 @@ class TallySink : public HitSink {
   }
   void commit(const Prepared& p, const Hit& hit) { tally_.record(p.id, hit, p.basis); }
 
-  // Forest::locate(patch, s, t), by the same descent (see descend() in quadtree.hpp).
-  NodeId locate(int patch, double s, double t) const {
-    std::array<double, 2> local;
-    return locate(patch, s, t, local);
-  }
+  NodeId locate(int patch, double s, double t) const { return forest_.locate(patch, s, t); }
 
  private:
   // The node, and the hit's own coordinates in it turned into the node's linear basis.
   NodeId locate(const Hit& hit, BasisValues& basis) const {
     std::array<double, 2> local;
-    const NodeId id = locate(hit.patch, hit.s, hit.t, local);
-    basis = linear_basis(forest_.cell(forest_.root(hit.patch)) != Cell::square, local[0], local[1]);
+    const NodeId id = forest_.locate(hit.patch, hit.s, hit.t, &local);
+    basis = linear_basis(forest_.root_cell(hit.patch) != Cell::square, local[0], local[1]);
     return id;
-  }
-  NodeId locate(int patch, double s, double t, std::array<double, 2>& local) const {
-    const NodeId* first_child = forest_.first_children().data();
-    const NodeId root = forest_.roots().at(static_cast<std::size_t>(patch));
-    return descend(
-        root, forest_.cell(root), s, t, [first_child](NodeId id) { return first_child[id] != kNoNode; },
-        [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); }, &local);
   }
 
   const Forest& forest_;
