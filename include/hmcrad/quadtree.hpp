@@ -11,6 +11,7 @@
 // children's hits since the children were created.
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <vector>
 
@@ -98,6 +99,12 @@ inline std::uint32_t descent_fixed(double x) {
   return x >= 1.0 ? kOne : static_cast<std::uint32_t>(x * 0x1p30);
 }
 
+// 2^-e for 0 <= e <= 1022, exactly, from its bits: the descent's coordinates are divided by powers of
+// two, and multiplying by the exact reciprocal gives the same double without a division.
+inline double exact_power_of_two_inverse(int e) {
+  return std::bit_cast<double>(static_cast<std::uint64_t>(1023 - e) << 52);
+}
+
 // The square descent from `id`, a node at `depth` that contains (S, T) (S, T < 2^30): the child at
 // depth d is bit 29 - d of S plus twice that of T. With `local`, the point's own coordinates in the
 // node found: the bits below its depth, in units of 2^-(30 - depth) of its side.
@@ -107,8 +114,9 @@ Id descend_square(Id id, int depth, std::uint32_t S, std::uint32_t T, HasChildre
   int bit = kMaxTreeDepth - 1 - depth;
   for (; has_children(id); --bit) id = child(id, static_cast<int>(((S >> bit) & 1u) | (((T >> bit) & 1u) << 1)));
   if (local) {
-    const std::uint32_t n = 1u << (bit + 1), mask = n - 1;
-    *local = {double(S & mask) / double(n), double(T & mask) / double(n)};
+    const std::uint32_t mask = (1u << (bit + 1)) - 1;
+    const double inverse = exact_power_of_two_inverse(bit + 1);
+    *local = {double(S & mask) * inverse, double(T & mask) * inverse};
   }
   return id;
 }
@@ -132,8 +140,8 @@ Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Chi
   if (root == Cell::square)  // s == 1 ends in the last cell
     return descend_square(id, 0, std::min(S, kOne - 1), std::min(T, kOne - 1), has_children, child, local);
   T = std::min(T, kOne - S);
-  std::uint32_t n = kOne;  // the node's side in the integer coordinates
-  for (std::uint32_t h = kOne / 2; has_children(id); h /= 2, n /= 2) {
+  int log_n = kMaxTreeDepth;  // the node's side in the integer coordinates is 2^log_n
+  for (std::uint32_t h = kOne / 2; has_children(id); h /= 2, --log_n) {
     int c;
     if (S >= h) {
       c = 1, S -= h;
@@ -146,7 +154,10 @@ Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Chi
     }
     id = child(id, c);
   }
-  if (local) *local = {double(S) / double(n), double(T) / double(n)};
+  if (local) {
+    const double inverse = exact_power_of_two_inverse(log_n);
+    *local = {double(S) * inverse, double(T) * inverse};
+  }
   return id;
 }
 

@@ -31,7 +31,11 @@ inline std::int64_t round_half_away(double y) {
   return i;
 }
 
-inline std::uint64_t to_fixed(double w) { return static_cast<std::uint64_t>(w * kFixedPointScale + 0.5); }
+// Through int64: weights are far below 2^31, so the value is too, and the signed conversion is one
+// instruction where the unsigned one is a compare, a branch and two (the same integer either way).
+inline std::uint64_t to_fixed(double w) {
+  return static_cast<std::uint64_t>(static_cast<std::int64_t>(w * kFixedPointScale + 0.5));
+}
 inline double from_fixed(std::uint64_t f) { return static_cast<double>(f) / kFixedPointScale; }
 // Signed values (the moments) in the same fields, two's complement: unsigned addition wraps exactly as
 // signed addition would, so sums over threads and ranks (MPI_UINT64_T sums) stay exact. |w phi| <= 1,
@@ -79,7 +83,14 @@ class EpochTally {
     if (r[TallyFields::kHits] == 0) touched_.push_back(id);
     tally_hit(hit, basis, r);
   }
-  void prefetch(NodeId id) const { __builtin_prefetch(row(id), 1); }
+  // A row is 104 bytes and rows do not start on cache lines, so it spans two lines or three (half
+  // of them do): start loading all of its lines, not only the first.
+  void prefetch(NodeId id) const {
+    const char* r = reinterpret_cast<const char*>(row(id));
+    __builtin_prefetch(r, 1);
+    __builtin_prefetch(r + 64, 1);
+    __builtin_prefetch(r + sizeof(std::uint64_t) * kFields - 1, 1);
+  }
   const std::uint64_t* row(NodeId id) const { return &data_[static_cast<std::size_t>(id) * kFields]; }
   // Adds another tally of the same structure, exactly (a thread's, a rank's).
   void merge(const EpochTally& other);
