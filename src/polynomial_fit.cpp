@@ -19,15 +19,24 @@ std::array<int, 2> fit_term(int i) {
 
 namespace {
 
+// Powers x^0..x^kMaxFitDegree by multiplication (std::pow costs ~20 ns a call, and a fit takes tens of
+// thousands of them).
+void powers(double x, double* out) {
+  out[0] = 1;
+  for (int p = 1; p <= kMaxFitDegree; ++p) out[p] = out[p - 1] * x;
+}
+
 // The monomials' values and derivatives in the fit's own (u, v).
 void monomials(const PolynomialFit& f, double s, double t, double* phi, double* du = nullptr,
                double* dv = nullptr) {
   const double u = 2 * (s - f.s0) / f.size - 1, v = 2 * (t - f.t0) / f.size - 1;
+  double up[kMaxFitDegree + 1], vp[kMaxFitDegree + 1];
+  powers(u, up), powers(v, vp);
   for (int i = 0; i < f.terms; ++i) {
     const auto [p, r] = fit_term(i);
-    phi[i] = std::pow(u, p) * std::pow(v, r);
-    if (du) du[i] = p > 0 ? p * std::pow(u, p - 1) * std::pow(v, r) : 0;
-    if (dv) dv[i] = r > 0 ? r * std::pow(u, p) * std::pow(v, r - 1) : 0;
+    phi[i] = up[p] * vp[r];
+    if (du) du[i] = p > 0 ? p * up[p - 1] * vp[r] : 0;
+    if (dv) dv[i] = r > 0 ? r * up[p] * vp[r - 1] : 0;
   }
 }
 
@@ -40,8 +49,8 @@ struct Axis {
 Axis axis(double x0, double x1) {
   Axis a;
   const double h = x1 - x0, c = 0.5 * (x0 + x1);
-  double m[kMaxFitDegree + 2];
-  for (int p = 0; p <= kMaxFitDegree + 1; ++p) m[p] = (std::pow(x1, p + 1) - std::pow(x0, p + 1)) / ((p + 1) * h);
+  double m[kMaxFitDegree + 2], p0 = x0, p1 = x1;
+  for (int p = 0; p <= kMaxFitDegree + 1; ++p, p0 *= x0, p1 *= x1) m[p] = (p1 - p0) / ((p + 1) * h);
   for (int p = 0; p <= kMaxFitDegree; ++p) {
     a.mean[p] = m[p];
     a.moment[p] = 12 * (m[p + 1] - c * m[p]) / h;
@@ -54,7 +63,7 @@ Axis axis(double x0, double x1) {
 bool invert_spd(double* g, int n) {
   double largest = 0;
   for (int i = 0; i < n; ++i) largest = std::max(largest, g[i * n + i]);
-  std::vector<double> l(std::size_t(n) * n, 0.0);
+  double l[kMaxFitTerms * kMaxFitTerms] = {};
   for (int j = 0; j < n; ++j) {
     double d = g[j * n + j];
     for (int k = 0; k < j; ++k) d -= l[j * n + k] * l[j * n + k];
@@ -67,7 +76,7 @@ bool invert_spd(double* g, int n) {
     }
   }
   // inverse = L^-T L^-1, column by column of L^-1.
-  std::vector<double> li(std::size_t(n) * n, 0.0);
+  double li[kMaxFitTerms * kMaxFitTerms] = {};
   for (int c = 0; c < n; ++c) {
     for (int i = c; i < n; ++i) {
       double x = i == c ? 1.0 : 0.0;
@@ -130,7 +139,10 @@ PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statist
   double g[kMaxFitTerms * kMaxFitTerms] = {};
   Rgb b[kMaxFitTerms];
   int functionals = 0;
-  std::vector<NodeId> stack{id};
+  std::array<std::array<int, 2>, kMaxFitTerms> term;
+  for (int i = 0; i < n; ++i) term[i] = fit_term(i);
+  thread_local std::vector<NodeId> stack;  // kept between fits: a fit per node, each walking a subtree
+  stack.assign(1, id);
   while (!stack.empty()) {
     const NodeId d = stack.back();
     stack.pop_back();
@@ -157,19 +169,21 @@ PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statist
     // Functional 0: the mean; 1, 2: the coefficients of phi1 = a - 1/2 (along u), phi2 = b - 1/2 (along v).
     for (int f = 0; f < 3; ++f) {
       double row[kMaxFitTerms];
-      for (int i = 0; i < n; ++i) {
-        const auto [p, r] = fit_term(i);
-        row[i] = (f == 1 ? au.moment[p] : au.mean[p]) * (f == 2 ? av.moment[r] : av.mean[r]);
-      }
+      for (int i = 0; i < n; ++i)
+        row[i] = (f == 1 ? au.moment[term[i][0]] : au.mean[term[i][0]]) *
+                 (f == 2 ? av.moment[term[i][1]] : av.mean[term[i][1]]);
       const Rgb y = f == 0 ? w * k : m[f - 1] * (k * 12);
       const double weight = span * a / (f == 0 ? 1.0 : 12.0);
       for (int i = 0; i < n; ++i) {
-        b[i] += y * (weight * row[i]);
-        for (int j = 0; j < n; ++j) g[i * n + j] += weight * row[i] * row[j];
+        const double wr = weight * row[i];
+        b[i] += y * wr;
+        for (int j = i; j < n; ++j) g[i * n + j] += wr * row[j];  // the upper triangle; mirrored below
       }
       ++functionals;
     }
   }
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < i; ++j) g[i * n + j] = g[j * n + i];
   if (functionals < 2 * n || !invert_spd(g, n)) return fit;
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) fit.cov[i * n + j] = g[i * n + j];

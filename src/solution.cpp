@@ -111,18 +111,25 @@ LevelEstimate level_estimate(const PolynomialFit& poly, const LevelEstimate& lin
   return out;
 }
 
-std::vector<PolynomialFit> fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                                      std::uint64_t photons, double watts_per_weight, int degree) {
-  std::vector<PolynomialFit> fits(degree >= 2 ? forest.size() : 0);
-  for (NodeId id = 0; id < NodeId(fits.size()); ++id)
-    if (forest.role(id) != Role::preview)
-      fits[id] = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
-  return fits;
+LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
+                         std::uint64_t photons, double watts_per_weight, int degree) {
+  LevelFitTable table;
+  if (degree < 2) return table;
+  table.index.assign(forest.size(), -1);
+  for (NodeId id = 0; id < NodeId(forest.size()); ++id) {
+    if (forest.role(id) == Role::preview || forest.first_child(id) == kNoNode) continue;
+    PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
+    if (!fit.usable) continue;
+    table.index[id] = std::int32_t(table.fits.size());
+    table.fits.push_back(fit);
+  }
+  return table;
 }
 
 LevelEstimate LevelFits::at(NodeId id, double s, double t) const {
   const LevelEstimate linear = level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
-  return fits.empty() ? linear : level_estimate(fits[id], linear, s, t);
+  const PolynomialFit* poly = fits ? fits->find(id) : nullptr;
+  return poly ? level_estimate(*poly, linear, s, t) : linear;
 }
 
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth,
@@ -176,7 +183,7 @@ Solution::Solution(RunFile file, Estimator estimator)
   const double wpw = file_.meta.watts_per_weight;
   if (estimator_ == Estimator::levels)
     level_fits_ = fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree);
-  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, level_fits_};
+  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits_};
   for (NodeId id : f.current_nodes()) {
     if (estimator_ == Estimator::levels) {
       // The chosen level at the leaf's centroid: the value the triangulation puts at the leaf centre,

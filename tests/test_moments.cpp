@@ -421,8 +421,8 @@ std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t ph
   std::mt19937_64 rng(seed);
   shoot_density(d, peak, tree.f, tally, photons, rng);
   tree.st.add(tree.f, tally);
-  const std::vector<PolynomialFit> fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, degree);
-  const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, fits};
+  const LevelFitTable fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, degree);
+  const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, &fits};
   std::vector<Chosen> out;
   for (NodeId id : tree.f.current_nodes()) {
     const Node n = tree.f.node(id);

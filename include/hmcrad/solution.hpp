@@ -64,10 +64,20 @@ inline constexpr double kLepskiKappa = 3.0;
 // docs/criteria.md, "Higher-order fits from the subtree").
 inline constexpr int kLevelFitDegree = 3;
 
-// Every level's polynomial fit of `degree` from its subtree (polynomial_fit.hpp), by NodeId; degree < 2:
-// none (the linear fits alone). Previews get none: they are never a level of a leaf's chain.
-std::vector<PolynomialFit> fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                                      std::uint64_t photons, double watts_per_weight, int degree);
+// The usable polynomial fits of a forest's nodes. Only nodes with a subtree can have one (a leaf's three
+// functionals never determine a polynomial), so they are stored apart with an index: a fit is ~1 kB and
+// one a node would be hundreds of MB on a large forest, most of it page faults.
+struct LevelFitTable {
+  std::vector<std::int32_t> index;  // by NodeId: position in `fits`, or -1
+  std::vector<PolynomialFit> fits;
+  const PolynomialFit* find(NodeId id) const {
+    return id < NodeId(index.size()) && index[id] >= 0 ? &fits[index[id]] : nullptr;
+  }
+};
+// Every level's polynomial fit of `degree` from its subtree (polynomial_fit.hpp); degree < 2: none (the
+// linear fits alone). Previews get none: they are never a level of a leaf's chain.
+LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
+                         std::uint64_t photons, double watts_per_weight, int degree);
 // The levels' estimators of one solution: a node's polynomial fit where usable, its linear fit otherwise.
 struct LevelFits {
   const Forest& forest;
@@ -75,7 +85,7 @@ struct LevelFits {
   const Scene& scene;
   std::uint64_t photons;
   double watts_per_weight;
-  std::span<const PolynomialFit> fits;  // by NodeId; empty: linear fits only
+  const LevelFitTable* fits = nullptr;  // null: linear fits only
   LevelEstimate at(NodeId id, double s, double t) const;
 };
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth = nullptr,
@@ -111,7 +121,7 @@ class Solution {
   RunFile file_;
   bool linear_ = false;
   Estimator estimator_;
-  std::vector<PolynomialFit> level_fits_;  // levels: every node's cubic fit (kLevelFitDegree)
+  LevelFitTable level_fits_;  // levels: the nodes' usable cubic fits (kLevelFitDegree)
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
 };
