@@ -19,7 +19,7 @@
 //    "chained": each ray's origin depends on the previous result, so rays run one after the other as in
 //    the tracer (latency-bound) instead of overlapping in the out-of-order core.
 //    For analytic mode the old reference (room and box only, the sphere test left out) is printed too.
-// 3. ratio = tracer rays/s / bare rays/s; the target is >= 0.7.
+// 3. ratio = tracer rays/s / bare rays/s; the target for the adaptive forest is >= 0.8.
 // 4. In analytic mode, the same bare rays several per Embree call (rtcIntersect1M streams of 64,
 //    rtcIntersect8 packets), against one per call: whether a tracer with photons in flight could gain.
 // Every loop runs N (3) times, the loops alternating within each repetition (the machine is shared and
@@ -291,7 +291,7 @@ void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::u
   for (const Series& s : series) print_rate(s);
   std::printf("  bare hits: %llu of %zu rays (chained %llu)\n", (unsigned long long)hits_bare, rays.size(),
               (unsigned long long)hits_chained);
-  std::printf("  ratio tracer / bare (target >= 0.7):\n");
+  std::printf("  ratio tracer / bare (target for the adaptive forest >= 0.8):\n");
   for (int t : {0, 2, 4}) print_ratio(series[t], series[1]);
   std::printf("  ratio tracer / chained bare:\n");
   for (int t : {0, 2, 4}) print_ratio(series[t], series[3]);
