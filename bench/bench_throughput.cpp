@@ -185,7 +185,7 @@ Forest grow_adaptive_forest(const Scene& scene, const Tracer& tracer, std::uint6
   const Comm one_rank;
   EpochTally tally;
   for (std::uint64_t done = 0; done < photons;) {
-    const std::uint64_t end = epoch_end(done, photons, scene.settings.epoch_photons);
+    const std::uint64_t end = epoch_end(done, photons, scene.settings.epoch_photons, state.forest);
     tally.reset(state.forest.size());
     TallySink sink(state.forest, tally);
     ExactStats stats;

@@ -20,7 +20,8 @@ repeats=${1:-3}
 photons=${2:-10000000}
 box_photons=${3:-3000000}
 work=$(mktemp -d /tmp/hmcrad-bench.XXXXXX)
-trap 'rm -rf "$work"' EXIT
+# HMCRAD_BENCH_KEEP=DIR keeps the results (for scripts/cost-model.py, which fits the 1-rank runs).
+trap 'if [[ -n ${HMCRAD_BENCH_KEEP:-} ]]; then mkdir -p "$HMCRAD_BENCH_KEEP" && cp "$work"/*.h5 "$HMCRAD_BENCH_KEEP"/; fi; rm -rf "$work"' EXIT
 py=/usr/bin/python3
 load() { echo "(load average $(cut -d' ' -f1-3 /proc/loadavg))"; }
 
@@ -35,7 +36,7 @@ pair() {
       # --bind-to none: Open MPI binds each rank to one core by default (for 2 ranks or fewer), which
       # would put a rank's threads on one core.
       mpirun --bind-to none -np "$np" $bin run "$scene" --photons "$n" --threads "$threads" \
-        --out "$work/$name-${np}x$threads-$rep.h5" -q >/dev/null
+        --out "$work/$name-${np}x$threads-$rep.h5" -q | sed -n 's/.*each)://p' >"$work/$name-${np}x$threads-$rep.ranks" 
     done
   done
   $py - "$work" "$name" "$a" "$b" "$repeats" <<'PY'
@@ -60,6 +61,10 @@ for label, fs in ((f"{b[0]}x{b[1]}", fb),):
           f"decide {s[2]:.3f} s, broadcast+apply {s[3]:.3f} s: {100 * s[0]:.1f}% of {s[4]:.2f} s wall; "
           f"{epochs} epochs, {f['provenance'].attrs['bytes_reduced'] / epochs / 1e6:.2f} MB in per epoch, "
           f"{f['history/nodes'][-1]} nodes at the end")
+    # Which rank traced what: chunks are taken at run time, so a faster (or less busy) rank takes more.
+    shares = [open(f"{w}/{name}-{b[0]}x{b[1]}-{r}.ranks").read().split() for r in range(1, reps + 1)]
+    if len(b) and int(b[0]) > 1:
+        print("photons per rank:", "; ".join(" / ".join(s) for s in shares))
 PY
 }
 

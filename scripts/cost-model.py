@@ -8,9 +8,10 @@ RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh wri
   t_photon   tracing time per photon: (wall - exchange) / photons
   nodes(n)   the forest's size after n photons: a power law fitted to the second half of /history
   c_node     the root's serial work (decide + broadcast and apply) per node and epoch
-and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, or fixed ones):
+and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, at least 2 photons per
+node of the fitted forest, or fixed ones):
   trace_e    = S_e t_photon / P                    (S_e photons in the epoch, P ranks)
-  reduce_e   = ceil(log2 P) (alpha + 56 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
+  reduce_e   = ceil(log2 P) (alpha + 104 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
   serial_e   = c_node T_e                          (the root adds the epoch and decides)
 While the root decides, the other ranks trace the next epoch ahead (run.hpp, TracedAhead), so of
 serial_e the run loses only the root's own share, serial_e / P, plus whatever is left of serial_e once
@@ -44,14 +45,18 @@ def next_measure_point(done):
             return p
 
 
-def epochs(total, epoch_photons):
-    """The epoch ends of a run (run_state.cpp's epoch_end)."""
+PHOTONS_PER_NODE = 2  # run_state.hpp, kEpochPhotonsPerNode
+
+
+def epochs(total, epoch_photons, nodes_at):
+    """The epoch ends of a run (run_state.cpp's epoch_end), with the fitted forest size."""
     done, out = 0, []
     while done < total:
         if epoch_photons:
             end = min(total, done + epoch_photons)
         else:
-            end = min(total, done + max(10000, done // 16), next_measure_point(done))
+            nodes = int(PHOTONS_PER_NODE * nodes_at(done)) if done else 0
+            end = min(total, done + max(10000, done // 16, nodes), next_measure_point(done))
         out.append(end)
         done = end
     return out
@@ -83,7 +88,7 @@ def main():
         c_node = (p["decide_seconds"] + p["broadcast_seconds"]) / nodes.sum()
     nodes_at, b = fit_nodes(photons, nodes)
     total = int(a.photons)
-    ends = epochs(total, int(a.epoch_photons))
+    ends = epochs(total, int(a.epoch_photons), nodes_at)
     sizes = np.diff([0] + ends)
     forest = np.array([nodes_at(e) for e in ends])
     print(f"from {a.result}: t_photon {t_photon * 1e6:.3f} us, forest ~ N^{b:.2f} "

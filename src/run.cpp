@@ -212,7 +212,7 @@ struct Loop {
     // A uniform grid makes no decisions, so its epochs only need to end where errors are measured.
     const auto epoch_last = [&](std::uint64_t first) {
       return uniform && scene.settings.epoch_photons == 0 ? std::min(total, next_measure_point(first))
-                                                          : epoch_end(first, total, scene.settings.epoch_photons);
+                                                          : epoch_end(first, total, scene.settings.epoch_photons, state.forest);
     };
     while (state.photons_done < total) {
       const std::uint64_t end = epoch_last(state.photons_done);

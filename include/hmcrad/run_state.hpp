@@ -42,10 +42,19 @@ struct RunState {
 // where automatic epochs end, so any run is also, exactly, every shorter run of those budgets.
 std::uint64_t next_measure_point(std::uint64_t done);
 
+// Photons per node of the forest an automatic epoch has at least (run_state.cpp, epoch_end).
+inline constexpr std::uint64_t kEpochPhotonsPerNode = 2;
+
+// The forest's nodes that existed before photon `done` (started before it): the same before and after
+// the splits made at `done`, and in a checkpoint written there.
+std::size_t nodes_started_before(const Forest& forest, std::uint64_t done);
+
 // The photon count at which the epoch starting at `done` ends. Fixed epochs when epoch_photons > 0;
-// otherwise epochs grow with the run (max(10^4, done/16), cut at the measure points) so decisions are
-// frequent early, when nodes are few, and the per-epoch reduce stays a small share of the work late.
-// It depends only on the settings and `done`, never on the rank count.
-std::uint64_t epoch_end(std::uint64_t done, std::uint64_t total, std::uint64_t epoch_photons);
+// otherwise epochs grow with the run (max(10^4, done/16, kEpochPhotonsPerNode x the nodes started
+// before `done`), cut at the measure points) so decisions are frequent early, when nodes are few, and
+// the per-epoch exchange stays a small share of the work late and on large forests. It depends only
+// on the settings, `done` and the forest's history, never on the rank count, and it is known before
+// the decision at `done` arrives (the look-ahead traces that epoch meanwhile).
+std::uint64_t epoch_end(std::uint64_t done, std::uint64_t total, std::uint64_t epoch_photons, const Forest& forest);
 
 }  // namespace hmcrad
