@@ -99,8 +99,7 @@ LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statist
   return out;
 }
 
-LevelEstimate level_estimate(const PolynomialFit& poly, const LevelEstimate& linear, double s, double t) {
-  if (!poly.usable) return linear;
+LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t) {
   LevelEstimate out;
   out.value = poly.value(s, t);
   out.variance = poly.variance(s, t);
@@ -127,9 +126,9 @@ LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics,
 }
 
 LevelEstimate LevelFits::at(NodeId id, double s, double t) const {
-  const LevelEstimate linear = level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
   const PolynomialFit* poly = fits ? fits->find(id) : nullptr;
-  return poly ? level_estimate(*poly, linear, s, t) : linear;
+  if (poly) return level_estimate(*poly, s, t);
+  return level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
 }
 
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth,
@@ -181,9 +180,11 @@ Solution::Solution(RunFile file, Estimator estimator)
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
   const std::uint64_t photons = file_.state.photons_done;
   const double wpw = file_.meta.watts_per_weight;
-  if (estimator_ == Estimator::levels)
-    level_fits_ = fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree);
-  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits_};
+  // Only the leaves' values and slopes are kept: the fits serve this loop alone.
+  const LevelFitTable level_fits = estimator_ == Estimator::levels
+                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree)
+                                       : LevelFitTable{};
+  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits};
   for (NodeId id : f.current_nodes()) {
     if (estimator_ == Estimator::levels) {
       // The chosen level at the leaf's centroid: the value the triangulation puts at the leaf centre,

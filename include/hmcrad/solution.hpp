@@ -4,7 +4,6 @@
 // section 5) of the values the estimator gives the leaves (by default the multi-level estimator, each
 // leaf's value and gradient at its centre from the chosen level's fit). Everything after a run (probe,
 // render, export, error) reads a result through this.
-#include <span>
 #include <string>
 #include <vector>
 
@@ -53,8 +52,8 @@ struct LevelEstimate {
 LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
                              double t);
-// A polynomial fit at (s, t), or `linear` where the fit is not usable.
-LevelEstimate level_estimate(const PolynomialFit& poly, const LevelEstimate& linear, double s, double t);
+// A usable polynomial fit at (s, t).
+LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t);
 
 // Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest level j with
 // |f_j - f_k| <= kappa sqrt(v_k) for every usable finer level k (per channel, all levels from j to the
@@ -121,7 +120,6 @@ class Solution {
   RunFile file_;
   bool linear_ = false;
   Estimator estimator_;
-  LevelFitTable level_fits_;  // levels: the nodes' usable cubic fits (kLevelFitDegree)
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
 };
