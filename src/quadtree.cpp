@@ -141,15 +141,12 @@ void Forest::rebuild_lookup(int patch, int k) {
   if (lookup_.size() + std::size_t(side) * side > UINT32_MAX) throw std::length_error("forest lookup table too large");
   p.k = static_cast<std::uint8_t>(k);
   p.offset = static_cast<std::uint32_t>(lookup_.size());
+  // The table cell (x, y) is the point (x, y) 2^(30 - k): the descent by its bits, stopped at depth k.
+  const auto above_k = [this, k](NodeId id) { return depth_[id] < k && first_child_[id] != kNoNode; };
+  const auto child = [this](NodeId id, int c) { return first_child_[id] + NodeId(c); };
+  const int shift = kMaxTreeDepth - k;
   for (std::uint32_t y = 0; y < side; ++y)
-    for (std::uint32_t x = 0; x < side; ++x) {
-      NodeId id = p.root;
-      for (int d = 0; d < k && first_child_[id] != kNoNode; ++d) {
-        const int bit = k - 1 - d;
-        id = first_child_[id] + NodeId(((x >> bit) & 1u) | (((y >> bit) & 1u) << 1));
-      }
-      lookup_.push_back(id);
-    }
+    for (std::uint32_t x = 0; x < side; ++x) lookup_.push_back(descend_square(p.root, 0, x << shift, y << shift, above_k, child));
 }
 
 Forest Forest::adaptive(int patch_count, int max_depth, int min_depth) {

@@ -99,6 +99,11 @@ inline std::uint32_t descent_fixed(double x) {
   return x >= 1.0 ? kOne : static_cast<std::uint32_t>(x * 0x1p30);
 }
 
+// The same on a square root, where s == 1 ends in the last cell.
+inline std::uint32_t descent_fixed_square(double x) {
+  return std::min(descent_fixed(x), (1u << kMaxTreeDepth) - 1);
+}
+
 // 2^-e for 0 <= e <= 1022, exactly, from its bits: the descent's coordinates are divided by powers of
 // two, and multiplying by the exact reciprocal gives the same double without a division.
 inline double exact_power_of_two_inverse(int e) {
@@ -136,10 +141,9 @@ template <class Id, class HasChildren, class Child>
 Id descend(Id id, Cell root, double s, double t, HasChildren&& has_children, Child&& child,
            std::array<double, 2>* local = nullptr) {
   constexpr std::uint32_t kOne = 1u << kMaxTreeDepth;
-  std::uint32_t S = descent_fixed(s), T = descent_fixed(t);
-  if (root == Cell::square)  // s == 1 ends in the last cell
-    return descend_square(id, 0, std::min(S, kOne - 1), std::min(T, kOne - 1), has_children, child, local);
-  T = std::min(T, kOne - S);
+  if (root == Cell::square)
+    return descend_square(id, 0, descent_fixed_square(s), descent_fixed_square(t), has_children, child, local);
+  std::uint32_t S = descent_fixed(s), T = std::min(descent_fixed(t), kOne - S);
   int log_n = kMaxTreeDepth;  // the node's side in the integer coordinates is 2^log_n
   for (std::uint32_t h = kOne / 2; has_children(id); h /= 2, --log_n) {
     int c;
@@ -232,6 +236,8 @@ class Forest {
   NodeId add_children(NodeId parent, Role role, std::uint64_t photon_now);
   void lookup_added(NodeId parent);
   void rebuild_lookup(int patch, int k);
+  struct LookupPatch;
+  NodeId lookup_entry(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const;
 
   std::vector<NodeId> parent_, first_child_;
   std::vector<std::int32_t> patch_;
@@ -264,26 +270,26 @@ class Forest {
   std::vector<NodeId> lookup_;
 };
 
+inline NodeId Forest::lookup_entry(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const {
+  const int shift = kMaxTreeDepth - p.k;
+  return lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+}
+
 inline NodeId Forest::locate(int patch, double s, double t, std::array<double, 2>* local) const {
   const LookupPatch& p = lookup_patch_.at(std::size_t(patch));
   const NodeId* first_child = first_child_.data();
   const auto has_children = [first_child](NodeId id) { return first_child[id] != kNoNode; };
   const auto child = [first_child](NodeId id, int c) { return first_child[id] + NodeId(c); };
   if (p.cell != Cell::square) return descend(p.root, p.cell, s, t, has_children, child, local);
-  constexpr std::uint32_t kLast = (1u << kMaxTreeDepth) - 1;  // s == 1 ends in the last cell
-  const std::uint32_t S = std::min(descent_fixed(s), kLast), T = std::min(descent_fixed(t), kLast);
-  const int shift = kMaxTreeDepth - p.k;
-  const NodeId start = lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+  const std::uint32_t S = descent_fixed_square(s), T = descent_fixed_square(t);
+  const NodeId start = lookup_entry(p, S, T);
   return descend_square(start, depth_[std::size_t(start)], S, T, has_children, child, local);
 }
 
 inline NodeId Forest::lookup_start(int patch, double s, double t) const {
   const LookupPatch& p = lookup_patch_.at(std::size_t(patch));
   if (p.cell != Cell::square) return p.root;
-  constexpr std::uint32_t kLast = (1u << kMaxTreeDepth) - 1;
-  const std::uint32_t S = std::min(descent_fixed(s), kLast), T = std::min(descent_fixed(t), kLast);
-  const int shift = kMaxTreeDepth - p.k;
-  return lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+  return lookup_entry(p, descent_fixed_square(s), descent_fixed_square(t));
 }
 
 }  // namespace hmcrad
