@@ -96,6 +96,7 @@ LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statist
     out.variance[ch] = scale * scale * (std::max(0.0, w2 - w * w / n) + w2 * spread);
   }
   out.usable = statistics.hits[id] >= kMinLevelHits;
+  out.poisson = scale * (1 + spread);
   return out;
 }
 
@@ -139,23 +140,27 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
   std::vector<LevelEstimate> level;
   level.reserve(chain.size());
   for (NodeId id : chain) level.push_back(fits.at(id, s, t));
-  // The finest usable level is the start; with none usable, the leaf's own estimate.
+  // Level k's variance under the hypothesis that candidate j is the light: its own where usable, else
+  // what its hits would give if f_j were right (with j's mean weight a hit), never below its own.
+  const auto variance_under = [&](std::size_t k, std::size_t j, int ch) {
+    if (level[k].usable) return level[k].variance[ch];
+    const double w = fits.statistics.weight[chain[j]][ch];
+    const double mean_weight = w > 0 ? fits.statistics.weight_sq[chain[j]][ch] / w : 0.0;
+    return std::max(level[k].variance[ch], level[k].poisson * mean_weight * std::max(0.0, level[j].value[ch]));
+  };
+  // Coarser from the leaf, while the candidate agrees with every finer level that has seen photons
+  // within kappa of that level's standard deviation (a nested pair: var(f_j - f_k) <= v_k, so kappa
+  // bounds the false-alarm rate). Only usable levels are candidates; the leaf is the start whatever
+  // its hits, so a level no usable one agrees with (a dark leaf under a bright parent) keeps its own.
   std::size_t chosen = 0;
-  while (chosen < level.size() && !level[chosen].usable) ++chosen;
-  if (chosen == level.size()) {
-    if (chosen_depth) *chosen_depth = forest.depth(leaf);
-    return level[0];
-  }
-  // Coarser, while the candidate agrees with every usable finer level within kappa of that level's
-  // standard deviation (a nested pair: var(f_j - f_k) <= v_k, so kappa bounds the false-alarm rate).
-  for (std::size_t j = chosen + 1; j < level.size(); ++j) {
-    if (!level[j].usable) break;
+  for (std::size_t j = 1; j < level.size(); ++j) {
+    if (!level[j].usable) continue;
     bool agrees = true;
     for (std::size_t k = 0; k < j && agrees; ++k) {
-      if (!level[k].usable) continue;
+      if (!level[k].usable && !(level[k].poisson > 0)) continue;
       for (int ch = 0; ch < kChannels; ++ch) {
         const double d = level[j].value[ch] - level[k].value[ch];
-        if (d * d > kappa * kappa * level[k].variance[ch]) agrees = false;
+        if (d * d > kappa * kappa * variance_under(k, j, ch)) agrees = false;
       }
     }
     if (!agrees) break;
@@ -206,6 +211,9 @@ Solution::Solution(RunFile file, Estimator estimator)
   for (int p = 0; p < int(scene().patches.size()); ++p)
     triangulations_.emplace_back(fitted ? patch_leaves(f, p, node_irradiance_, ds, dt)
                                         : patch_leaves(f, p, node_irradiance_));
+  for (PatchTriangulation& tri : triangulations_) tri.clamp_nonnegative();
+  for (Rgb& e : node_irradiance_)
+    for (int ch = 0; ch < kChannels; ++ch) e[ch] = std::max(0.0, e[ch]);
 }
 
 Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const {

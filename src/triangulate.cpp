@@ -347,6 +347,14 @@ Rgb PatchTriangulation::interpolate(double s, double t) const {
          vertices_[v[2]].value * at.bary[2];
 }
 
+void PatchTriangulation::clamp_nonnegative() {
+  const auto clamp = [](Rgb& x) {
+    for (int ch = 0; ch < kChannels; ++ch) x[ch] = std::max(0.0, x[ch]);
+  };
+  for (Leaf& l : leaves_) clamp(l.value);
+  for (TriVertex& v : vertices_) clamp(v.value);
+}
+
 // ---- triangle patches ----------------------------------------------------------------------------
 
 namespace {

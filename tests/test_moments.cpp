@@ -503,6 +503,32 @@ TEST(LevelEstimator, StepKeepsFineLevelsNearTheStep) {
   }
 }
 
+// A dark strip (no light for s < 0.3, as the floor under scene1's box) at 10^6 photons, ~780 hits a lit
+// leaf: a leaf wholly in the dark has no hits, so too few to judge its variance, and its ancestors up to
+// a cell that holds the edge have none either. The edge's cell fits a positive (or, by overshoot,
+// negative) value there, which under that fit would put >= 9 hits in the leaf (it puts ~780 x its value
+// / 0.8 there): no hits is then a 3-kappa miss of the Poisson count, so the dark leaf keeps its exact 0.
+// Lit leaves more than two leaf widths from the edge stay within 10% of the truth (as the step above).
+TEST(LevelEstimator, DarkLeavesKeepTheirZero) {
+  const double edge = 0.3;
+  const auto dark = [edge](double s, double) { return s < edge ? 0.0 : 1.0; };
+  for (int degree : {1, kLevelFitDegree}) {
+    SCOPED_TRACE("degree " + std::to_string(degree));
+    const std::vector<Chosen> chosen = choose_on_grid(dark, 1.0, 5, 1000000, 61, degree);
+    int dark_leaves = 0, lit_off = 0;
+    for (const Chosen& c : chosen) {
+      if (c.s + 1.0 / 64 <= edge) {
+        ++dark_leaves;
+        EXPECT_EQ(c.estimate.value[0], 0.0) << "leaf at s " << c.s;
+      }
+      const double truth = 0.8 * dark(c.s, c.t) / (1 - edge);
+      if (c.s - edge > 1.0 / 16 && std::abs(c.estimate.value[0] - truth) > 0.1 * truth) ++lit_off;
+    }
+    EXPECT_EQ(dark_leaves, 9 * 32);
+    EXPECT_EQ(lit_off, 0);
+  }
+}
+
 // ---- polynomial fits from the subtree's moments (fit_polynomial) ----------------------------------
 
 // Noiseless tallies of an irradiance E over three epochs of an adaptive forest: every deepest node d

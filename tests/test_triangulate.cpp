@@ -394,6 +394,41 @@ TEST(Triangulate, ConstantAndCentreValuesAreTheLeafValues) {
   }
 }
 
+// A fitted field that dips below zero (leaf values of both signs, steep slopes pushing boundary vertices
+// further down): before clamping some interpolated values are negative (so the check below can fail);
+// after, none is, and wherever every vertex of the point's triangle was already >= 0 the value is
+// unchanged.
+TEST(Triangulate, ClampNonnegativeRaisesOnlyNegativeValues) {
+  for (const auto& base : test_forests()) {
+    std::vector<Leaf> leaves = base;
+    for (std::size_t i = 0; i < leaves.size(); ++i) {
+      const double v = i % 3 == 0 ? -0.5 : 1.0 + double(i % 5);
+      leaves[i].value = Rgb(v, v, v);
+      leaves[i].fitted = true;
+      leaves[i].ds = Rgb(-8, -8, -8);
+      leaves[i].dt = Rgb(3, 3, 3);
+    }
+    const PatchTriangulation raw(leaves);
+    PatchTriangulation tri(leaves);
+    tri.clamp_nonnegative();
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    int negative_before = 0;
+    for (int k = 0; k < 500; ++k) {
+      const double s = u(rng), t = u(rng);
+      const Rgb before = raw.interpolate(s, t), after = tri.interpolate(s, t);
+      negative_before += before[0] < 0;
+      EXPECT_GE(after[0], 0.0);
+      EXPECT_GE(tri.constant(s, t)[0], 0.0);
+      const auto& v = raw.triangles()[raw.locate(s, t).triangle].v;
+      bool all_nonnegative = true;
+      for (int j = 0; j < 3; ++j) all_nonnegative = all_nonnegative && raw.vertices()[v[j]].value[0] >= 0;
+      if (all_nonnegative) EXPECT_EQ(after[0], before[0]);
+    }
+    EXPECT_GT(negative_before, 0);
+  }
+}
+
 TEST(Triangulate, LocateFindsAContainingTriangleOfTheLeafsStar) {
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(0.0, 1.0);

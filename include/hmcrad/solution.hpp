@@ -42,11 +42,15 @@ std::string estimator_description(Estimator estimator);
 
 // One level's estimate at a patch point: the node's fit there and that value's variance, per channel
 // (W/m^2 and (W/m^2)^2); fit.ds, fit.dt its gradient there. `usable` is false for a node with too few
-// hits to judge its variance.
+// hits to judge its variance from them; such a level is still compared against coarser ones through
+// `poisson`: the variance its value would have if the light there were f, Var = poisson x w x f, w the
+// mean weight of a hit (a sum of hits: Var = K^2 sum w^2 ~ K w f, K the watts a unit weight gives).
+// poisson is 0 for a node that has seen no photons (nothing to compare).
 struct LevelEstimate {
   NodeFit fit;
   Rgb value, variance;
   bool usable = false;
+  double poisson = 0;
 };
 // The node's own linear fit at (s, t).
 LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
@@ -55,9 +59,12 @@ LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statist
 // A usable polynomial fit at (s, t).
 LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t);
 
-// Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest level j with
-// |f_j - f_k| <= kappa sqrt(v_k) for every usable finer level k (per channel, all levels from j to the
-// leaf agreeing), kappa = kLepskiKappa. Returns the chosen level's estimate and its depth.
+// Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest usable level j
+// (or the leaf itself) with |f_j - f_k| <= kappa sqrt(v_k) for every finer level k (per channel, all
+// levels from j to the leaf agreeing), kappa = kLepskiKappa; v_k is level k's own variance where it is
+// usable, else the variance it would have if f_j were the light there (`poisson`), so a dark leaf (no
+// hits where a coarse fit predicts many) keeps its zero. Returns the chosen level's estimate and its
+// depth.
 inline constexpr double kLepskiKappa = 3.0;
 // The degree of the levels' fits the display uses (measured against 2 and the linear fits alone:
 // docs/criteria.md, "Higher-order fits from the subtree").

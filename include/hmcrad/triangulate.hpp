@@ -109,6 +109,10 @@ class PatchTriangulation {
   TriangleLocation locate(double s, double t) const;
 
   Rgb interpolate(double s, double t) const;  // piecewise linear, continuous over the patch
+  // Raises every negative leaf and vertex value to 0 (an irradiance is never negative, and a fit's
+  // extrapolation into a dark corner can be): both representations are then >= 0 everywhere, and no
+  // value moves away from a non-negative truth.
+  void clamp_nonnegative();
   Rgb constant(double s, double t) const { return leaves_[locate_leaf(s, t)].value; }
 
  private:
