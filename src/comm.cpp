@@ -132,8 +132,11 @@ std::vector<std::uint64_t> Comm::gather(std::uint64_t value) const {
 void Comm::reduce_sum_to_root(std::vector<std::uint64_t>& data) const {
   if (size_ == 1) return;
   const std::lock_guard<std::mutex> lock(mpi_mutex_);  // threads tracing ahead may be taking chunks
-  // MPI counts are int: reduce in chunks so that very large forests still work.
-  constexpr std::size_t kChunk = std::size_t(1) << 28;
+  // In pieces of 1 MiB. MPI's reduce allocates a buffer of the message's size at the root; with one
+  // message per tally, a tally that grew (most epochs add nodes) needed a fresh buffer, and its fresh
+  // pages cost a page fault each: 10 to 35 ms for some epochs' 12 MB reduce on the 2006-patch scene,
+  // against about 5 ms. Buffers of one size are reused. (Pieces also keep MPI's int counts in range.)
+  constexpr std::size_t kChunk = std::size_t(1) << 17;
   for (std::size_t first = 0; first < data.size(); first += kChunk) {
     const int n = static_cast<int>(std::min(kChunk, data.size() - first));
     void* send = is_root() ? MPI_IN_PLACE : static_cast<void*>(data.data() + first);

@@ -46,6 +46,10 @@ extern "C" void on_stop_signal(int) { g_stop_requested = 1; }
 
 using Clock = std::chrono::steady_clock;
 
+// When the program started (its static initialisation, after the dynamic loader): the origin of the
+// run's timeline (Loop::Timeline).
+const Clock::time_point g_program_start = Clock::now();
+
 // The root checks what only it can see (output paths); every rank learns the verdict.
 std::string check_outputs(const RunOptions& o, const std::string& checkpoint) {
   namespace fs = std::filesystem;
@@ -163,6 +167,15 @@ struct Loop {
   std::unique_ptr<Solution> reference_solution;  // root only, with --reference
   std::unique_ptr<ReferenceSamples> reference;
   double measuring_seconds = 0;                   // spent measuring errors: not part of the run's time
+  // Where a rank's wall time goes, in µs since the program started: MPI started and the scene read
+  // (run() entered), the tracer's BVH built, the first epoch closed, the last epoch closed. Printed
+  // by the root with its own end (the result written), so the time outside the epochs can be seen.
+  struct Timeline {
+    static std::uint64_t now() {
+      return std::uint64_t(std::chrono::duration<double, std::micro>(Clock::now() - g_program_start).count());
+    }
+    std::uint64_t entered = now(), ready = 0, first_epoch = 0, last_epoch = 0;
+  } timeline;
   bool wrote_checkpoint = false;                  // this run wrote checkpoint_path (or resumed from it)
 
   // Root: the error of the current state against the reference, recorded in the epoch's history.
@@ -194,6 +207,7 @@ struct Loop {
     const Geometry geometry(scene);
     const Tracer tracer(scene, geometry);
     meta.watts_per_weight = tracer.watts_per_weight();
+    timeline.ready = Timeline::now();
     enable_ftz_daz();
     const std::uint64_t total = scene.settings.photons;
     Progress progress(total, options.quiet || !comm.is_root());
@@ -236,6 +250,7 @@ struct Loop {
         state.history.push_back(record);
       }
       progress.update(end, leaves);
+      if (!timeline.first_epoch) timeline.first_epoch = Timeline::now();
 
       if (end == total) break;
       ++epochs_since_checkpoint;
@@ -259,9 +274,31 @@ struct Loop {
       }
     }
     progress.finish(state.photons_done, state.forest.current_count());
+    timeline.last_epoch = Timeline::now();
     const std::vector<std::uint64_t> per_rank = comm.gather(traced);
-    if (comm.is_root()) finish(per_rank, threads);
+    std::vector<std::vector<std::uint64_t>> times;
+    for (std::uint64_t t : {timeline.entered, timeline.ready, timeline.first_epoch, timeline.last_epoch})
+      times.push_back(comm.gather(t));
+    if (comm.is_root()) {
+      finish(per_rank, threads);
+      print_timeline(times);
+    }
     return 0;
+  }
+
+  // One line: each rank's timeline, then the root's end, in seconds since the program started.
+  static void print_timeline(const std::vector<std::vector<std::uint64_t>>& times) {
+    const double written = double(Timeline::now()) * 1e-6;
+    std::string line;
+    for (std::size_t r = 0; r < times[0].size(); ++r) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%s%zu: %.3f %.3f %.3f %.3f", r ? "; " : " ", r, double(times[0][r]) * 1e-6,
+                    double(times[1][r]) * 1e-6, double(times[2][r]) * 1e-6, double(times[3][r]) * 1e-6);
+      line += buf;
+    }
+    std::printf("hmcrad: timeline, s since each rank's start (scene and MPI ready, tracer ready, first epoch closed, "
+                "last epoch closed):%s; result written at %.3f s\n",
+                line.c_str(), written);
   }
 
   void finish(const std::vector<std::uint64_t>& per_rank, int threads) const {
@@ -317,6 +354,15 @@ std::uint64_t chunk_size(std::uint64_t photons, std::uint64_t workers) {
   return std::clamp<std::uint64_t>(photons / (16 * workers), 64, 4096);
 }
 
+// The chunk after one that left `remaining` photons of the epoch untaken (as this worker saw it): a
+// share of what remains, never more than the chunk before, so the chunks shrink towards 64 photons at
+// the end of the epoch (guided self-scheduling). A rank that runs out of chunks waits in the reduce
+// for the others' last chunk: with 4096-photon chunks that was up to 9 ms an epoch on the 2006-patch
+// scene, with 64-photon ones it is about 0.15 ms (docs/performance.md, "The end of an epoch").
+std::uint64_t tail_chunk(std::uint64_t remaining, std::uint64_t workers, std::uint64_t chunk) {
+  return std::clamp<std::uint64_t>(remaining / (4 * workers), 64, std::max<std::uint64_t>(chunk, 64));
+}
+
 }  // namespace
 
 void TracedAhead::resize(int threads) {
@@ -359,11 +405,13 @@ template <class Sink, class Stop>
 std::uint64_t trace_chunks(const Comm& comm, const Tracer& tracer, const EpochWork& work, std::uint64_t chunk,
                            Sink& sink, ExactStats& stats, Stop stop, std::array<std::uint64_t, 2>* rest = nullptr) {
   const std::uint64_t photons = work.last - work.first;
+  const std::uint64_t workers = std::uint64_t(comm.size()) * std::uint64_t(std::max(1, work.threads));
   std::uint64_t traced = 0;
   while (!stop()) {
     const std::uint64_t at = comm.fetch_add_counter(work.counter, chunk);
     if (at >= photons) break;
     const std::uint64_t end = std::min(photons, at + chunk);
+    chunk = tail_chunk(photons - end, workers, chunk);
     if (work.slow.microseconds_per_photon > 0)
       std::this_thread::sleep_for(
           std::chrono::duration<double, std::micro>(work.slow.microseconds_per_photon * double(end - at)));
