@@ -35,8 +35,14 @@ pair() {
       read -r np threads <<<"$layout"
       # --bind-to none: Open MPI binds each rank to one core by default (for 2 ranks or fewer), which
       # would put a rank's threads on one core.
+      local out="$work/$name-${np}x$threads-$rep" t0 t1
+      t0=$(date +%s.%N)
       mpirun --bind-to none -np "$np" $bin run "$scene" --photons "$n" --threads "$threads" \
-        --out "$work/$name-${np}x$threads-$rep.h5" -q | sed -n 's/.*each)://p' >"$work/$name-${np}x$threads-$rep.ranks" 
+        --out "$out.h5" -q >"$out.log"
+      t1=$(date +%s.%N)
+      awk -v a="$t0" -v b="$t1" 'BEGIN {printf "%.3f\n", b - a}' >"$out.wall"  # the whole job: mpirun, start-up, epochs, the result written
+      sed -n 's/.*each)://p' "$out.log" >"$out.ranks"
+      sed -n 's/.*timeline[^:]*:\(.*\)/\1/p' "$out.log" >"$out.timeline"
     done
   done
   $py - "$work" "$name" "$a" "$b" "$repeats" <<'PY'
@@ -47,7 +53,18 @@ def wall(f): return f["provenance"].attrs["seconds"]
 fa, fb = files(a), files(b)
 ta, tb = statistics.median(map(wall, fa)), statistics.median(map(wall, fb))
 print(f"{a[0]} rank(s) x {a[1]} thread(s): median {ta:.2f} s; {b[0]} x {b[1]}: median {tb:.2f} s; "
-      f"speed-up {ta / tb:.2f}x (pairs: {', '.join(f'{wall(x) / wall(y):.2f}' for x, y in zip(fa, fb))})")
+      f"speed-up {ta / tb:.2f}x (pairs: {', '.join(f'{wall(x) / wall(y):.2f}' for x, y in zip(fa, fb))}) "
+      "[the run's recorded seconds: its epochs]")
+# The whole job as a user times it: mpirun's start, MPI and the scene on every rank, the epochs, and
+# the root's results file (the serial part a run's recorded seconds leave out).
+def job(l): return [float(open(f"{w}/{name}-{l[0]}x{l[1]}-{r}.wall").read()) for r in range(1, reps + 1)]
+ja, jb = job(a), job(b)
+print(f"whole job: {a[0]} x {a[1]} median {statistics.median(ja):.2f} s; {b[0]} x {b[1]} median {statistics.median(jb):.2f} s; "
+      f"speed-up {statistics.median(ja) / statistics.median(jb):.2f}x (pairs: {', '.join(f'{x / y:.2f}' for x, y in zip(ja, jb))})")
+for l in (a, b):
+    t = open(f"{w}/{name}-{l[0]}x{l[1]}-1.timeline").read().strip()
+    print(f"timeline of {l[0]} x {l[1]}, first run (s since each rank's start; per rank: scene and MPI ready, "
+          f"tracer ready, first epoch closed, last epoch closed):{t}")
 for label, fs in ((f"{b[0]}x{b[1]}", fb),):
     shares = []
     for f in fs:
