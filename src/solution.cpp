@@ -64,7 +64,9 @@ Estimator parse_estimator(const std::string& name) {
 std::string estimator_description(Estimator estimator) {
   if (estimator == Estimator::leaves) return "leaves: each leaf's own fit";
   return "levels: Lepski's choice (kappa " + std::to_string(int(kLepskiKappa)) + ") among the chain's fits of degree " +
-         std::to_string(kLevelFitDegree) + " from their subtrees' moments, linear where undetermined";
+         std::to_string(kLevelFitDegree) +
+         " from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
+         " hits checked by their Poisson variance under the candidate; negative values raised to 0";
 }
 
 // f(x) = K (W + sum_k phi_k(x) m_k / <phi_k^2>), K = watts_per_weight / (photons x area): a sum over
