@@ -45,7 +45,7 @@ def next_measure_point(done):
             return p
 
 
-PHOTONS_PER_NODE = 2  # run_state.hpp, kEpochPhotonsPerNode
+PHOTONS_PER_NODE = 4  # run_state.hpp, kEpochPhotonsPerNode
 
 
 def epochs(total, epoch_photons, nodes_at):

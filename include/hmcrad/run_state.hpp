@@ -43,7 +43,7 @@ struct RunState {
 std::uint64_t next_measure_point(std::uint64_t done);
 
 // Photons per node of the forest an automatic epoch has at least (run_state.cpp, epoch_end).
-inline constexpr std::uint64_t kEpochPhotonsPerNode = 2;
+inline constexpr std::uint64_t kEpochPhotonsPerNode = 4;
 
 // The forest's nodes that existed before photon `done` (started before it): the same before and after
 // the splits made at `done`, and in a checkpoint written there.
