@@ -3,6 +3,8 @@
 //
 //   bench_throughput [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]
 //                    [--tracer-only grid|forest|adaptive|null]   (--tracer-only: one loop, for profiling)
+//                    [--in-flight K]   (photons in flight in the tracer: 1, 2, 4, 8, or 0 for trace()
+//                                       photon by photon; default Tracer::kInFlight, what runs use)
 //
 // Per sphere mode (analytic: solved in double outside Embree, the default; user: Embree user geometry):
 // 1. The tracer traces PHOTONS photons of scene1, tallying
@@ -79,12 +81,31 @@ double seconds_since(Clock::time_point t0) { return Clock::now() - t0; }
 
 // One timed pass of photons [0, photons) into `sink`: rays/s. The sink is the static type the callers
 // use (UniformGrid, TallySink), so the tracer's path for it is the one run.cpp gets.
+// Photons in flight (--in-flight K): Tracer::trace_range<K>, what run.cpp calls with the library's
+// default K; 0 is Tracer::trace photon by photon.
+int g_in_flight = Tracer::kInFlight;
+
+template <int K, class Sink>
+void trace_range(const Tracer& tracer, Sink& sink, std::uint64_t photons, ExactStats& exact) {
+  tracer.trace_range<K>(0, photons, sink, exact);
+}
+
 template <class Sink>
 double trace_pass(const Tracer& tracer, Sink& sink, std::uint64_t photons, TraceStats& stats) {
   stats = TraceStats{};
+  ExactStats exact;
   const auto t0 = Clock::now();
-  for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
-  return double(stats.rays) / seconds_since(t0);
+  switch (g_in_flight) {
+    case 0: for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats); break;
+    case 1: trace_range<1>(tracer, sink, photons, exact); break;
+    case 2: trace_range<2>(tracer, sink, photons, exact); break;
+    case 4: trace_range<4>(tracer, sink, photons, exact); break;
+    case 8: trace_range<8>(tracer, sink, photons, exact); break;
+    default: std::fprintf(stderr, "bench_throughput: --in-flight must be 0, 1, 2, 4 or 8\n"); std::exit(2);
+  }
+  const double seconds = seconds_since(t0);
+  if (g_in_flight != 0) stats = exact.totals();
+  return double(stats.rays) / seconds;
 }
 
 // ---- the bare loops ----------------------------------------------------------------------------------------
@@ -339,11 +360,13 @@ int main(int argc, char** argv) {
       g_repeats = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--mode" && i + 1 < argc) {
       mode = argv[++i];
+    } else if (a == "--in-flight" && i + 1 < argc) {
+      g_in_flight = std::atoi(argv[++i]);
     } else if (a == "--tracer-only" && i + 1 < argc) {
       tracer_only = argv[++i];
     } else if (a == "-h" || a == "--help") {
       std::printf("usage: %s [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]\n"
-                  "       [--tracer-only grid|forest|adaptive|null]\n", argv[0]);
+                  "       [--tracer-only grid|forest|adaptive|null] [--in-flight 0|1|2|4|8]\n", argv[0]);
       return 0;
     } else {
       photons = static_cast<std::uint64_t>(std::strtod(a.c_str(), nullptr));  // accepts 2e6

@@ -341,12 +341,9 @@ void TracedAhead::clear() {
 
 namespace {
 
+// Several photons in flight (Tracer::trace_range): the same hits and stats as one by one.
 void trace_photons(const Tracer& tracer, std::uint64_t first, std::uint64_t last, auto& sink, ExactStats& stats) {
-  for (std::uint64_t i = first; i < last; ++i) {
-    TraceStats photon;
-    tracer.trace(i, sink, photon);
-    stats.add(photon);
-  }
+  tracer.trace_range(first, last, sink, stats);
 }
 
 // Takes chunks of `work`'s photons from its counter and traces them into `sink`, until the counter

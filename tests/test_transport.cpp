@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "hmcrad/geometry.hpp"
+#include "hmcrad/tally.hpp"
 #include "hmcrad/transport.hpp"
 #include "hmcrad/uniform_grid.hpp"
 #include "scene_fixtures.hpp"
@@ -272,6 +273,46 @@ TEST(Determinism, PhotonPathIndependentOfOtherPhotons) {
     EXPECT_TRUE(same_bits(alone.hits, expected)) << "photon " << i;
   }
 }
+
+// Photons in flight (Tracer::trace_range<K>) interleave photons' rays in one thread; each photon's path
+// is still its own, so an exact tally and the exact stats must equal those of trace() one by one. The
+// range starts off zero and is no multiple of K, so lanes start and end at different turns.
+template <int K>
+void expect_in_flight_same_as_one_by_one(const Scene& scene, const Forest& forest) {
+  const Geometry geometry(scene);
+  const Tracer tracer(scene, geometry);
+  constexpr std::uint64_t kFirst = 17, kLast = 2017 + K / 2;
+  EpochTally one_by_one, in_flight;
+  one_by_one.reset(forest.size());
+  in_flight.reset(forest.size());
+  TallySink a(forest, one_by_one), b(forest, in_flight);
+  ExactStats stats_a, stats_b;
+  for (std::uint64_t i = kFirst; i < kLast; ++i) {
+    TraceStats photon;
+    tracer.trace(i, a, photon);
+    stats_a.add(photon);
+  }
+  tracer.trace_range<K>(kFirst, kLast, b, stats_b);
+  EXPECT_EQ(stats_a.data, stats_b.data) << "K = " << K;
+  EXPECT_EQ(one_by_one.data(), in_flight.data()) << "K = " << K;
+  EXPECT_EQ(one_by_one.touched(), in_flight.touched()) << "K = " << K;
+  EXPECT_GT(stats_b.totals().diffuse_hits, (kLast - kFirst) / 4);  // the comparison saw hits (open floor: ~0.5 a photon)
+}
+
+void expect_in_flight_same_as_one_by_one(const Scene& scene) {
+  // Split some nodes, so that the descent runs from lookup entries at several depths.
+  Forest forest = Forest::adaptive(static_cast<int>(scene.patches.size()), 6, 1);
+  for (NodeId id = 0; id < NodeId(forest.size()) && forest.size() < 2000; id += 3)
+    if (forest.node(id).role == Role::current && forest.split_cost(id) > 0) forest.split(id, 0);
+  expect_in_flight_same_as_one_by_one<1>(scene, forest);
+  expect_in_flight_same_as_one_by_one<2>(scene, forest);
+  expect_in_flight_same_as_one_by_one<4>(scene, forest);
+  expect_in_flight_same_as_one_by_one<8>(scene, forest);
+}
+
+TEST(Tracer, PhotonsInFlightTallyAsOneByOneScene1) { expect_in_flight_same_as_one_by_one(fixtures::scene1()); }
+TEST(Tracer, PhotonsInFlightTallyAsOneByOneScene2) { expect_in_flight_same_as_one_by_one(fixtures::scene2()); }
+TEST(Tracer, PhotonsInFlightTallyAsOneByOneOpenFloor) { expect_in_flight_same_as_one_by_one(fixtures::open_floor()); }
 
 // ---- uniform grid -------------------------------------------------------------------------------
 

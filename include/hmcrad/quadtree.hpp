@@ -212,6 +212,8 @@ class Forest {
   NodeId locate(int patch, double s, double t, std::array<double, 2>* local = nullptr) const;
   // The lookup table's depth on a patch (0 for triangle patches) and the node locate starts from (for
   // the tests: it must be the found node's ancestor at that depth, or the node itself above it).
+  // Starts loading the lookup entry locate(patch, s, t) will start from (square patches; a hint only).
+  void prefetch_lookup(int patch, double s, double t) const;
   int lookup_depth(int patch) const { return lookup_patch_.at(std::size_t(patch)).k; }
   NodeId lookup_start(int patch, double s, double t) const;
 
@@ -238,6 +240,7 @@ class Forest {
   void rebuild_lookup(int patch, int k);
   struct LookupPatch;
   NodeId lookup_entry(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const;
+  const NodeId* lookup_slot(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const;
 
   std::vector<NodeId> parent_, first_child_;
   std::vector<std::int32_t> patch_;
@@ -270,9 +273,12 @@ class Forest {
   std::vector<NodeId> lookup_;
 };
 
-inline NodeId Forest::lookup_entry(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const {
+inline const NodeId* Forest::lookup_slot(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const {
   const int shift = kMaxTreeDepth - p.k;
-  return lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+  return &lookup_[p.offset + ((T >> shift) << p.k) + (S >> shift)];
+}
+inline NodeId Forest::lookup_entry(const LookupPatch& p, std::uint32_t S, std::uint32_t T) const {
+  return *lookup_slot(p, S, T);
 }
 
 inline NodeId Forest::locate(int patch, double s, double t, std::array<double, 2>* local) const {
@@ -284,6 +290,12 @@ inline NodeId Forest::locate(int patch, double s, double t, std::array<double, 2
   const std::uint32_t S = descent_fixed_square(s), T = descent_fixed_square(t);
   const NodeId start = lookup_entry(p, S, T);
   return descend_square(start, depth_[std::size_t(start)], S, T, has_children, child, local);
+}
+
+inline void Forest::prefetch_lookup(int patch, double s, double t) const {
+  const LookupPatch& p = lookup_patch_[std::size_t(patch)];
+  if (p.cell != Cell::square) return;
+  __builtin_prefetch(lookup_slot(p, descent_fixed_square(s), descent_fixed_square(t)));
 }
 
 inline NodeId Forest::lookup_start(int patch, double s, double t) const {

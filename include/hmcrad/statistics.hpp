@@ -24,11 +24,9 @@ inline constexpr double kFixedPointScale = 0x1p32;
 // library call, and the tracer makes six of these per hit. The conversion truncates towards zero, and
 // y - trunc(y) is exact in double, so the result equals llround's for every such y.
 inline std::int64_t round_half_away(double y) {
-  std::int64_t i = static_cast<std::int64_t>(y);
+  const std::int64_t i = static_cast<std::int64_t>(y);
   const double fraction = y - static_cast<double>(i);
-  if (fraction >= 0.5) ++i;
-  else if (fraction <= -0.5) --i;
-  return i;
+  return i + std::int64_t(fraction >= 0.5) - std::int64_t(fraction <= -0.5);
 }
 
 // Through int64: weights are far below 2^31, so the value is too, and the signed conversion is one

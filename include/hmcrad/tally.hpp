@@ -21,6 +21,9 @@ class TallySink : public HitSink {
   }
   // record() in two steps, for the tracer (see UniformGrid::prepare): the node (and the hit's basis
   // values in it), its tally row loading.
+  // The step before prepare(), a turn ahead of it in the tracer: starts loading the lookup entry the
+  // descent will start from.
+  void prefetch(const Hit& hit) const { forest_.prefetch_lookup(hit.patch, hit.s, hit.t); }
   struct Prepared {
     NodeId id;
     BasisValues basis;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <new>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -35,6 +36,16 @@ class Tracer {
   template <class Sink>
   void trace(std::uint64_t index, Sink& sink, TraceStats& stats) const;
 
+  // Photons [first, last), kInFlight at a time in this one thread, round-robin: each takes one ray a
+  // turn, so the cache misses of one photon's tally (its lookup entry, its node, its row) are loaded
+  // while the others trace, instead of stalling its own path. Each photon's path and hits are those of
+  // trace(i) (its random numbers come from (seed, i) only); its stats are added to `stats` when it ends.
+  // The sink sees each photon's hits in order, but photons interleave: sinks that sum exactly (TallySink,
+  // integer tallies) get the same result as from trace() photon by photon.
+  static constexpr int kInFlight = 1;  // measured fastest here (docs/performance.md, "Photons in flight")
+  template <int K = kInFlight, class Sink>
+  void trace_range(std::uint64_t first, std::uint64_t last, Sink& sink, ExactStats& stats) const;
+
   // Watts carried by one unit of relative weight when summed over N photons and divided by N:
   // irradiance = sum(weights) * watts_per_weight() / (N * area).
   double watts_per_weight() const { return watts_per_weight_; }
@@ -54,6 +65,26 @@ class Tracer {
   };
   std::vector<PatchData> patch_data_;
   std::vector<Frame> light_frame_;  // about each front normal, for cosine sampling
+
+  // One photon between its rays.
+  struct Photon {
+    Photon(std::uint64_t seed, std::uint64_t index, TraceStats& s) : rng(seed, index), stats(&s) {}
+    StreamRng rng;
+    TraceStats* stats;
+    Vec3 origin, dir;
+    Rgb w;
+    int bounces = 0;
+    bool pending = false;  // `hit` is still to be handed to the sink (at the photon's next turn)
+    Hit hit;
+  };
+  template <class Sink>
+  void emit(Photon& photon, Sink& sink) const;
+  // The photon's next ray and what it does there; false when its path has ended. The photon's
+  // previous hit goes to `hits` first (see Photon::pending).
+  template <class Buffer>
+  bool step(Photon& photon, Buffer& hits) const;
+  template <class Buffer>
+  void finish(Photon& photon, Buffer& hits) const;
 };
 
 // ---- the photon path (templated on the sink) ------------------------------------------------------
@@ -93,6 +124,12 @@ template <class Sink>
 struct PendingKey<Sink> {
   using type = decltype(std::declval<Sink&>().prepare(std::declval<const Hit&>()));
 };
+
+// A sink's optional first stage: starts loading what prepare() will read first (Forest's lookup entry).
+template <class Sink>
+inline void prefetch_hit(Sink& sink, const Hit& hit) {
+  if constexpr (requires { sink.prefetch(hit); }) sink.prefetch(hit);
+}
 
 // A photon's hits, handed to the sink after its path, in order, at most kSize at a time. Sinks with a
 // two-step record (UniformGrid, TallySink: prepare() at the bounce finds the cell or node and starts
@@ -144,21 +181,21 @@ class HitBuffer {
 
   Sink& sink_;
   int n_ = 0;
+
+ public:
+  Sink& sink() { return sink_; }
+
+ private:
   alignas(Slot) unsigned char storage_[kSize * sizeof(Slot)];  // uninitialised: no stores per photon
 };
 
 }  // namespace detail
 
 template <class Sink>
-void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
-  const RunSettings& settings = scene_.settings;
-  const double offset = geometry_.ray_offset();
-  StreamRng rng(seed_, index);
+void Tracer::emit(Photon& photon, Sink&) const {
+  StreamRng& rng = photon.rng;
+  TraceStats& stats = *photon.stats;
   ++stats.photons;
-
-  // The photon's hits go to the sink after its path (in order; see HitBuffer).
-  detail::HitBuffer<Sink> hits(sink);
-
   // Emission: a light by power, a uniform point on it, a cosine-distributed direction about its front.
   const double u_light = rng.uniform();
   const std::size_t light = std::min<std::size_t>(
@@ -169,98 +206,167 @@ void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
   // (1 - s, 1 - t)) is uniform over the triangle, from the same two numbers.
   if (emitter.is_triangle() && s0 + t0 > 1.0) s0 = 1.0 - s0, t0 = 1.0 - t0;
   const Vec3 n_light = light_frame_[light].n;
-  Vec3 dir = detail::sample_cosine(light_frame_[light], rng);
-  Vec3 origin = emitter.point(s0, t0) + n_light * offset;
-  Rgb w = emission_weight_[light];
-  stats.emitted += w;
+  photon.dir = detail::sample_cosine(light_frame_[light], rng);
+  photon.origin = emitter.point(s0, t0) + n_light * geometry_.ray_offset();
+  photon.w = emission_weight_[light];
+  stats.emitted += photon.w;
+}
 
-  for (int bounces = 0;;) {
-    const NearestHit hit = geometry_.nearest(origin, dir);
-    ++stats.rays;
+template <class Buffer>
+bool Tracer::step(Photon& photon, Buffer& hits) const {
+  const RunSettings& settings = scene_.settings;
+  const double offset = geometry_.ray_offset();
+  StreamRng& rng = photon.rng;
+  TraceStats& stats = *photon.stats;
+  Vec3& origin = photon.origin;
+  Vec3& dir = photon.dir;
+  Rgb& w = photon.w;
 
-    if (hit.kind == SurfaceKind::patch) {
-      const PatchData& patch = patch_data_[hit.index];
-      const Vec3& normal = patch.frame.n;
-      // A patch's back side is never seen from inside a closed room; an open scene's photon arriving
-      // there is absorbed and not tallied (patches tally their front side only).
-      if (dot(dir, normal) >= 0) {
-        stats.absorbed_surfaces += w;
-        break;
+  const NearestHit hit = geometry_.nearest(origin, dir);
+  ++stats.rays;
+  // The previous hit's lookup entry was requested a turn ago: find its node now, and start loading its
+  // row (the commit comes after the path).
+  if (photon.pending) {
+    hits.add(photon.hit);
+    photon.pending = false;
+  }
+
+  if (hit.kind == SurfaceKind::patch) {
+    const PatchData& patch = patch_data_[hit.index];
+    const Vec3& normal = patch.frame.n;
+    // A patch's back side is never seen from inside a closed room; an open scene's photon arriving
+    // there is absorbed and not tallied (patches tally their front side only).
+    if (dot(dir, normal) >= 0) {
+      stats.absorbed_surfaces += w;
+      return false;
+    }
+    // (s, t) were recomputed in double from the ray and the patch's plane (Geometry::nearest), and the
+    // point comes from them, so it lies on the patch exactly (clamped into it).
+    double s = hit.s, t = hit.t;
+    patch.shape.clamp(s, t);
+    photon.hit = Hit{hit.index, s, t, w};
+    photon.pending = true;
+    detail::prefetch_hit(hits.sink(), photon.hit);
+    ++stats.diffuse_hits;
+    if (settings.absorption == Absorption::pattanaik) {
+      // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
+      // absorbed tally gets the matching estimator w (1 - rho) / (1 - p): its expectation is the
+      // absorbed w (1 - rho) per channel, so the bookkeeping balances in expectation. (Adding
+      // just w, as for grey surfaces where the two agree, would over-count coloured channels:
+      // E = w (1 - p) + w rho != w.)
+      const double p = patch.mean_reflectance;
+      if (!(rng.uniform() < p)) {
+        stats.absorbed_surfaces += w * (Rgb(1, 1, 1) - patch.reflectance) / (1 - p);
+        return false;
       }
-      // (s, t) were recomputed in double from the ray and the patch's plane (Geometry::nearest), and the
-      // point comes from them, so it lies on the patch exactly (clamped into it).
-      double s = hit.s, t = hit.t;
-      patch.shape.clamp(s, t);
-      hits.add(Hit{hit.index, s, t, w});
-      ++stats.diffuse_hits;
-      if (settings.absorption == Absorption::pattanaik) {
-        // Reflect with probability p = mean reflectance, compensating the weight by rho / p. The
-        // absorbed tally gets the matching estimator w (1 - rho) / (1 - p): its expectation is the
-        // absorbed w (1 - rho) per channel, so the bookkeeping balances in expectation. (Adding
-        // just w, as for grey surfaces where the two agree, would over-count coloured channels:
-        // E = w (1 - p) + w rho != w.)
-        const double p = patch.mean_reflectance;
-        if (!(rng.uniform() < p)) {
-          stats.absorbed_surfaces += w * (Rgb(1, 1, 1) - patch.reflectance) / (1 - p);
-          break;
-        }
-        w = w * patch.reflectance / p;
-      } else {
-        // Suppressed absorption: the photon always survives carrying the reflected fraction.
-        const Rgb reflected = w * patch.reflectance;
-        stats.absorbed_surfaces += w - reflected;
-        w = reflected;
-      }
-      dir = detail::sample_cosine(patch.frame, rng);
-      origin = patch.shape.point(s, t) + normal * offset;
-    } else if (hit.kind == SurfaceKind::sphere) {
-      // Smooth dielectric: Fresnel picks reflection or refraction; the weight is unchanged because
-      // the choice probability equals the reflected (or transmitted) fraction.
-      const Sphere& sphere = scene_.spheres[hit.index];
-      // Projected onto the sphere so the next ray starts a known distance off it.
-      const Vec3 radial = normalize(origin + dir * hit.distance - sphere.centre);
-      const Vec3 point = sphere.centre + radial * sphere.radius;
-      const double ior = sphere.ior;
-      const double cos_out = -dot(dir, radial);
-      const bool entering = cos_out > 0;
-      const Vec3 n = entering ? radial : -radial;  // faces the incident side
-      const double eta_i = entering ? 1.0 : ior, eta_t = entering ? ior : 1.0;
-      const double fresnel = fresnel_dielectric(std::abs(cos_out), eta_i, eta_t);
-      Vec3 refracted;
-      if (rng.uniform() < fresnel || !refract(dir, n, eta_i / eta_t, refracted)) {
-        dir = reflect(dir, n);
-        origin = point + n * offset;
-      } else {
-        dir = refracted;
-        origin = point - n * offset;
-      }
-    } else if (hit.kind == SurfaceKind::light) {  // emitters absorb on both sides
-      stats.absorbed_lights += w;
-      break;
+      w = w * patch.reflectance / p;
     } else {
-      stats.escaped += w;
-      ++stats.escaped_photons;
-      break;
+      // Suppressed absorption: the photon always survives carrying the reflected fraction.
+      const Rgb reflected = w * patch.reflectance;
+      stats.absorbed_surfaces += w - reflected;
+      w = reflected;
     }
+    dir = detail::sample_cosine(patch.frame, rng);
+    origin = patch.shape.point(s, t) + normal * offset;
+  } else if (hit.kind == SurfaceKind::sphere) {
+    // Smooth dielectric: Fresnel picks reflection or refraction; the weight is unchanged because
+    // the choice probability equals the reflected (or transmitted) fraction.
+    const Sphere& sphere = scene_.spheres[hit.index];
+    // Projected onto the sphere so the next ray starts a known distance off it.
+    const Vec3 radial = normalize(origin + dir * hit.distance - sphere.centre);
+    const Vec3 point = sphere.centre + radial * sphere.radius;
+    const double ior = sphere.ior;
+    const double cos_out = -dot(dir, radial);
+    const bool entering = cos_out > 0;
+    const Vec3 n = entering ? radial : -radial;  // faces the incident side
+    const double eta_i = entering ? 1.0 : ior, eta_t = entering ? ior : 1.0;
+    const double fresnel = fresnel_dielectric(std::abs(cos_out), eta_i, eta_t);
+    Vec3 refracted;
+    if (rng.uniform() < fresnel || !refract(dir, n, eta_i / eta_t, refracted)) {
+      dir = reflect(dir, n);
+      origin = point + n * offset;
+    } else {
+      dir = refracted;
+      origin = point - n * offset;
+    }
+  } else if (hit.kind == SurfaceKind::light) {  // emitters absorb on both sides
+    stats.absorbed_lights += w;
+    return false;
+  } else {
+    stats.escaped += w;
+    ++stats.escaped_photons;
+    return false;
+  }
 
-    if (settings.roulette) {
-      const double m = w.max();
-      if (m < settings.roulette_weight) {
-        const double q = m / settings.roulette_weight;  // survival probability
-        if (!(rng.uniform() < q)) {
-          ++stats.roulette_kills;  // its weight goes nowhere: survivors' w / q carry it in expectation
-          break;
-        }
-        w = w / q;
+  if (settings.roulette) {
+    const double m = w.max();
+    if (m < settings.roulette_weight) {
+      const double q = m / settings.roulette_weight;  // survival probability
+      if (!(rng.uniform() < q)) {
+        ++stats.roulette_kills;  // its weight goes nowhere: survivors' w / q carry it in expectation
+        return false;
       }
-    }
-    if (++bounces >= settings.max_path_length) {
-      stats.capped += w;
-      ++stats.capped_photons;
-      break;
+      w = w / q;
     }
   }
+  if (++photon.bounces >= settings.max_path_length) {
+    stats.capped += w;
+    ++stats.capped_photons;
+    return false;
+  }
+  return true;
+}
+
+template <class Buffer>
+void Tracer::finish(Photon& photon, Buffer& hits) const {
+  if (photon.pending) hits.add(photon.hit);
+  photon.pending = false;
   hits.flush();
+}
+
+template <class Sink>
+void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
+  // The photon's hits go to the sink after its path (in order; see HitBuffer).
+  detail::HitBuffer<Sink> hits(sink);
+  Photon photon(seed_, index, stats);
+  emit(photon, sink);
+  while (step(photon, hits)) {
+  }
+  finish(photon, hits);
+}
+
+template <int K, class Sink>
+void Tracer::trace_range(std::uint64_t first, std::uint64_t last, Sink& sink, ExactStats& stats) const {
+  static_assert(K >= 1);
+  struct Lane {
+    explicit Lane(Sink& sink) : hits(sink) {}
+    detail::HitBuffer<Sink> hits;
+    TraceStats stats;
+    std::optional<Photon> photon;
+  };
+  std::optional<Lane> lanes[K];
+  std::uint64_t next = first;
+  int live = 0;
+  const auto start = [&](Lane& lane) {
+    lane.stats = TraceStats{};
+    emit(lane.photon.emplace(seed_, next++, lane.stats), sink);
+  };
+  for (int k = 0; k < K && next < last; ++k, ++live) start(lanes[k].emplace(sink));
+  while (live > 0) {
+    for (int k = 0; k < K; ++k) {
+      if (!lanes[k] || !lanes[k]->photon) continue;
+      Lane& lane = *lanes[k];
+      if (step(*lane.photon, lane.hits)) continue;
+      finish(*lane.photon, lane.hits);
+      stats.add(lane.stats);
+      if (next < last) {
+        start(lane);
+      } else {
+        lane.photon.reset();
+        --live;
+      }
+    }
+  }
 }
 
 }  // namespace hmcrad
