@@ -3,12 +3,13 @@
 
     python3 scripts/cost-model.py RESULT.h5 [--photons 1e9] [--ranks 2,64,1024,10000]
                                   [--alpha 8e-6 --beta 1.0e9] [--epoch-photons 0]
+                                  [--t-photon S --c-node S]
 
 RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh writes them). From it:
   t_photon   tracing time per photon: (wall - exchange) / photons
   nodes(n)   the forest's size after n photons: a power law fitted to the second half of /history
   c_node     the root's serial work (decide + broadcast and apply) per node and epoch
-and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, at least 2 photons per
+and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, at least 4 photons per
 node of the fitted forest, or fixed ones):
   trace_e    = S_e t_photon / P                    (S_e photons in the epoch, P ranks)
   reduce_e   = ceil(log2 P) (alpha + 104 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
@@ -77,6 +78,10 @@ def main():
     ap.add_argument("--beta", type=float, default=1.0e9, help="reduce bandwidth, bytes/s")
     ap.add_argument("--epoch-photons", type=float, default=0, help="fixed epochs (0: automatic)")
     ap.add_argument("--no-overlap", action="store_true", help="the other ranks wait for the root's decision")
+    # A result traced on a busy machine has the right forest but slow timings: take the timings of
+    # another (idle) measurement instead.
+    ap.add_argument("--t-photon", type=float, default=0, help="tracing time per photon, s (0: from RESULT)")
+    ap.add_argument("--c-node", type=float, default=0, help="root's serial work per node and epoch, s (0: from RESULT)")
     a = ap.parse_args()
 
     with h5py.File(a.result, "r") as f:
@@ -86,6 +91,7 @@ def main():
         exchange = p["reduce_seconds"] + p["decide_seconds"] + p["broadcast_seconds"]
         t_photon = (p["seconds"] - exchange) / photons[-1]
         c_node = (p["decide_seconds"] + p["broadcast_seconds"]) / nodes.sum()
+    t_photon, c_node = a.t_photon or t_photon, a.c_node or c_node
     nodes_at, b = fit_nodes(photons, nodes)
     total = int(a.photons)
     ends = epochs(total, int(a.epoch_photons), nodes_at)
