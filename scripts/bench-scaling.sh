@@ -100,7 +100,7 @@ done | sort -n | awk '{t[NR] = $1} END {printf "median %.3f s, best %.3f s wall\
 echo "== raw exchange cost (bench_reduce, 2 ranks) $(load)"
 mpirun -np 2 build/release/bench_reduce
 echo "== tracer against bare Embree (bench_throughput 1e6, scene1) $(load)"
-build/release/bench_throughput 1000000 --repeats "$repeats" | grep -E "rays/s|/ (sphere|rtcIntersect)" || true
+build/release/bench_throughput 1000000 --repeats "$repeats" | grep -E "^==|rays/s|ratio|\(best\)" || true
 
 # The epoch size against error at equal photons (needs a 2 x 10^7-photon reference; set HMCRAD_BENCH_EPOCHS=1).
 if [[ ${HMCRAD_BENCH_EPOCHS:-0} == 1 ]]; then
