@@ -85,11 +85,6 @@ double seconds_since(Clock::time_point t0) { return Clock::now() - t0; }
 // default K; 0 is Tracer::trace photon by photon.
 int g_in_flight = Tracer::kInFlight;
 
-template <int K, class Sink>
-void trace_range(const Tracer& tracer, Sink& sink, std::uint64_t photons, ExactStats& exact) {
-  tracer.trace_range<K>(0, photons, sink, exact);
-}
-
 template <class Sink>
 double trace_pass(const Tracer& tracer, Sink& sink, std::uint64_t photons, TraceStats& stats) {
   stats = TraceStats{};
@@ -97,10 +92,10 @@ double trace_pass(const Tracer& tracer, Sink& sink, std::uint64_t photons, Trace
   const auto t0 = Clock::now();
   switch (g_in_flight) {
     case 0: for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats); break;
-    case 1: trace_range<1>(tracer, sink, photons, exact); break;
-    case 2: trace_range<2>(tracer, sink, photons, exact); break;
-    case 4: trace_range<4>(tracer, sink, photons, exact); break;
-    case 8: trace_range<8>(tracer, sink, photons, exact); break;
+    case 1: tracer.trace_range<1>(0, photons, sink, exact); break;
+    case 2: tracer.trace_range<2>(0, photons, sink, exact); break;
+    case 4: tracer.trace_range<4>(0, photons, sink, exact); break;
+    case 8: tracer.trace_range<8>(0, photons, sink, exact); break;
     default: std::fprintf(stderr, "bench_throughput: --in-flight must be 0, 1, 2, 4 or 8\n"); std::exit(2);
   }
   const double seconds = seconds_since(t0);

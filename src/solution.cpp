@@ -214,8 +214,7 @@ Solution::Solution(RunFile file, Estimator estimator)
     triangulations_.emplace_back(fitted ? patch_leaves(f, p, node_irradiance_, ds, dt)
                                         : patch_leaves(f, p, node_irradiance_));
   for (PatchTriangulation& tri : triangulations_) tri.clamp_nonnegative();
-  for (Rgb& e : node_irradiance_)
-    for (int ch = 0; ch < kChannels; ++ch) e[ch] = std::max(0.0, e[ch]);
+  for (Rgb& e : node_irradiance_) e = nonnegative(e);
 }
 
 Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const {

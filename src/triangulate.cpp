@@ -348,11 +348,8 @@ Rgb PatchTriangulation::interpolate(double s, double t) const {
 }
 
 void PatchTriangulation::clamp_nonnegative() {
-  const auto clamp = [](Rgb& x) {
-    for (int ch = 0; ch < kChannels; ++ch) x[ch] = std::max(0.0, x[ch]);
-  };
-  for (Leaf& l : leaves_) clamp(l.value);
-  for (TriVertex& v : vertices_) clamp(v.value);
+  for (Leaf& l : leaves_) l.value = nonnegative(l.value);
+  for (TriVertex& v : vertices_) v.value = nonnegative(v.value);
 }
 
 // ---- triangle patches ----------------------------------------------------------------------------

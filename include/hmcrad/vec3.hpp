@@ -1,5 +1,6 @@
 #pragma once
 // Small value types: a 3-vector for geometry and an RGB triple for radiometric quantities.
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -63,6 +64,8 @@ struct Rgb {
 };
 
 inline constexpr int kChannels = 3;
+// Each channel raised to at least 0 (an irradiance is never negative; a fit's extrapolation can be).
+constexpr Rgb nonnegative(const Rgb& x) { return {std::max(0.0, x[0]), std::max(0.0, x[1]), std::max(0.0, x[2])}; }
 inline constexpr double kPi = 3.14159265358979323846;
 
 }  // namespace hmcrad
