@@ -112,19 +112,22 @@ struct EpochSum {
   Rgb moment[kBasis];
 };
 
-// Kept from epoch to epoch (fresh pages cost a page fault each, see keep_freed_memory); only the
-// entries of an epoch's ancestors are used, and cleared again. One per thread: the root adds on one
-// thread, tests may not.
+// Kept from epoch to epoch (fresh pages cost a page fault each, see keep_freed_memory, and a fault in
+// this VM costs about 15 us). The sums are held for an epoch's ancestors only, in the order they were
+// found, and a node finds its own through `slot`: 4 bytes per node of the forest instead of a whole
+// EpochSum (104 bytes), which the add used to grow into fresh pages whenever the forest had grown
+// (docs/performance.md, "The add's fresh pages"). One per thread: the root adds on one thread, tests
+// may not.
 struct EpochSums {
-  std::vector<EpochSum> sum;
-  std::vector<std::uint8_t> queued;
+  static constexpr std::uint32_t kNone = ~std::uint32_t(0);
+  std::vector<EpochSum> sum;        // one per ancestor queued this epoch
+  std::vector<std::uint32_t> slot;  // per node: its entry in `sum`, or kNone (not queued)
+  std::vector<NodeId> ancestors;    // the queued nodes, sum[i] being ancestors[i]'s
+  EpochSum& of(NodeId id) { return sum[slot[id]]; }
 };
 EpochSums& epoch_sums(std::size_t nodes) {
   thread_local EpochSums sums;
-  if (sums.sum.size() < nodes) {
-    sums.sum.resize(nodes);
-    sums.queued.resize(nodes, 0);
-  }
+  if (sums.slot.size() < nodes) sums.slot.resize(nodes, EpochSums::kNone);
   return sums;
 }
 
@@ -145,7 +148,7 @@ void add_and_pass_up(NodeStatistics& st, const Forest& forest, NodeId id, std::u
   st.moment2[id] += m2;
   const NodeId parent = forest.parent(id);
   if (parent == kNoNode) return;
-  EpochSum& up = sums.sum[parent];
+  EpochSum& up = sums.of(parent);
   up.hits += h;
   for (int c = 0; c < kChannels; ++c) {
     up.weight[c] += w_fixed[c];
@@ -166,10 +169,16 @@ void NodeStatistics::add(const Forest& forest, const EpochTally& tally, const st
   // larger than its parent's: Forest checks first_child > id). The cost is the rows and their
   // ancestors, not rows x depth.
   EpochSums& sums = epoch_sums(forest.size());
-  std::vector<NodeId> ancestors;
+  std::vector<NodeId>& ancestors = sums.ancestors;
   for (NodeId id : touched) {
     const std::uint64_t* f = tally.row(id);
     if (f[TallyFields::kHits] == 0) continue;
+    // The ancestors not queued yet, each given its sum (the walk stops at the first one already queued).
+    for (NodeId a = forest.parent(id); a != kNoNode && sums.slot[a] == EpochSums::kNone; a = forest.parent(a)) {
+      sums.slot[a] = std::uint32_t(sums.sum.size());
+      sums.sum.emplace_back();
+      ancestors.push_back(a);
+    }
     Rgb m1, m2;
     for (int c = 0; c < kChannels; ++c) {
       m1[c] = from_fixed_signed(f[TallyFields::kMoment1 + c]);
@@ -177,26 +186,22 @@ void NodeStatistics::add(const Forest& forest, const EpochTally& tally, const st
     }
     add_and_pass_up(*this, forest, id, f[TallyFields::kHits], f + TallyFields::kWeight, f + TallyFields::kWeightSq,
                     m1, m2, sums);
-    // The ancestors not queued yet (the walk stops at the first one already queued).
-    for (NodeId a = forest.parent(id); a != kNoNode && !sums.queued[a]; a = forest.parent(a)) {
-      sums.queued[a] = 1;
-      ancestors.push_back(a);
-    }
   }
   const auto visit = [&](NodeId id) {
-    EpochSum& s = sums.sum[id];
+    const EpochSum& s = sums.of(id);
     add_and_pass_up(*this, forest, id, s.hits, s.weight, s.weight_sq, s.moment[0], s.moment[1], sums);
-    s = EpochSum{};
-    sums.queued[id] = 0;
   };
-  // Sorting the list pays while it is short; a scan of the flags beats sorting a long one.
+  // Sorting the list pays while it is short; a scan of the slots beats sorting a long one.
   if (ancestors.size() * 16 < forest.size()) {
     std::sort(ancestors.begin(), ancestors.end(), std::greater<NodeId>());
     for (NodeId id : ancestors) visit(id);
   } else {
     for (auto id = static_cast<NodeId>(forest.size()); id-- > 0;)
-      if (sums.queued[id]) visit(id);
+      if (sums.slot[id] != EpochSums::kNone) visit(id);
   }
+  for (NodeId id : ancestors) sums.slot[id] = EpochSums::kNone;
+  ancestors.clear();
+  sums.sum.clear();  // keeps its storage
 }
 
 void NodeStatistics::after_split(const Forest& forest, NodeId id) {
