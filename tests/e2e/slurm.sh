@@ -96,8 +96,11 @@ run_job() {
     [[ $state != "$last" ]] && { stamp "job $jobid: ${state:-gone} (restarts ${restarts:-?})"; last=$state; }
     case $state in
       "") final_state=gone; return ;;  # purged (MinJobAge) before we looked
-      PENDING | CONFIGURING | RUNNING | COMPLETING | REQUEUED | REQUEUE_FED | REQUEUE_HOLD | RESIZING | SUSPENDED) ;;
-      *) final_state=$state; final_exit=$(job_state "$jobid" ExitCode); return ;;
+      # Only a job in one of Slurm's end states has ended. Anything else (PENDING, RUNNING, SIGNALING
+      # while the batch shell takes --signal, COMPLETING, REQUEUED, STAGE_OUT, ...) is still on its way.
+      BOOT_FAIL | CANCELLED | COMPLETED | DEADLINE | FAILED | NODE_FAIL | OUT_OF_MEMORY | PREEMPTED | \
+        SPECIAL_EXIT | TIMEOUT)
+        final_state=$state; final_exit=$(job_state "$jobid" ExitCode); return ;;
     esac
     sleep 1
   done
