@@ -340,12 +340,13 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
 std::vector<NodeId> touched_current(const Forest& forest, const std::vector<NodeId>& touched) {
   std::vector<NodeId> out;
   out.reserve(touched.size());
+  // A current node's previews are four consecutive ids, so in the ascending list its repeats are
+  // mostly adjacent: dropping those first leaves the sort about a quarter of the ids.
   for (NodeId id : touched) {
-    if (forest.role(id) == Role::current) {
-      out.push_back(id);
-    } else if (const NodeId p = forest.parent(id); p != kNoNode && forest.role(p) == Role::current) {
-      out.push_back(p);
-    }
+    NodeId c = kNoNode;
+    if (forest.role(id) == Role::current) c = id;
+    else if (const NodeId p = forest.parent(id); p != kNoNode && forest.role(p) == Role::current) c = p;
+    if (c != kNoNode && (out.empty() || out.back() != c)) out.push_back(c);
   }
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());

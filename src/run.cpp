@@ -2,6 +2,8 @@
 
 #include <malloc.h>
 #include <sched.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -538,6 +540,7 @@ bool sparse_pays(std::uint64_t touched_over_ranks, std::size_t nodes) {
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now,
                           const LookAhead* ahead) {
+  advise_huge_pages();
   const auto t0 = Clock::now();
   const bool look_ahead = ahead && ahead->next.ahead && ahead->next.last > ahead->next.first;
   std::vector<NodeId> touched = tally.touched();
@@ -549,11 +552,13 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   if (comm.size() > 1 && sparse_pays(touched_over_ranks, tally.node_count())) {
     const std::vector<std::uint64_t> records = comm.gather_all(tally.pack(touched));
     if (comm.is_root()) {
-      // The root's own rows are in place; the others' (its own records come first) are added.
+      // The root's own rows are in place; the others' (its own records come first) are added. The
+      // tally lists the rows it touched as it goes, which touched() sorts, or finds by a scan of the
+      // hit column where that is cheaper than sorting every rank's ids, repeats and all.
       const std::size_t own = touched.size() * (EpochTally::kFields + 1);
-      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), touched);
-      std::sort(touched.begin(), touched.end());
-      touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+      std::vector<NodeId> added;
+      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), added);
+      touched = tally.touched();
     }
     bytes_in += touched_over_ranks * (EpochTally::kFields + 1) * sizeof(std::uint64_t);
   } else if (comm.size() > 1) {
@@ -614,6 +619,32 @@ void keep_freed_memory() {
   // (docs/performance.md). Keeping freed memory in the heap costs at most the largest tallies' size.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  // The heap grows in steps of 64 MB (address space only: a page costs memory once touched), so that
+  // advise_huge_pages, called once an epoch, covers what the next epoch allocates before it is used.
+  mallopt(M_TOP_PAD, 64 << 20);
+  advise_huge_pages();
+}
+
+void advise_huge_pages() {
+  // The forest's arrays, its statistics, the tallies and the exchange's buffers grow with the forest,
+  // and each growth writes fresh pages. In this VM a fault costs about 14 us per 4 kB page and about
+  // 120 us per 2 MB one (docs/performance.md, "Fresh pages and huge pages"), so the heap asks for
+  // transparent huge pages, which the kernel gives where /sys/kernel/mm/transparent_hugepage/enabled
+  // is "always" or "madvise". Advice already given stays; the heap's new top is a new range, hence
+  // once an epoch.
+  constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
+  static std::uintptr_t from = [] {
+    std::ifstream maps("/proc/self/maps");
+    for (std::string line; std::getline(maps, line);)
+      if (line.ends_with("[heap]")) return std::uintptr_t(std::stoull(line.substr(0, line.find('-')), nullptr, 16));
+    return std::uintptr_t(0);
+  }();
+  if (from == 0) return;  // no heap found: nothing to advise
+  const std::uintptr_t start = (from + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t top = reinterpret_cast<std::uintptr_t>(sbrk(0)) & ~(kHuge - 1);
+  if (top <= start) return;
+  // Advice only: a kernel without transparent huge pages refuses it, and the heap works as before.
+  if (madvise(reinterpret_cast<void*>(start), top - start, MADV_HUGEPAGE) == 0) from = top;
 }
 
 void install_stop_handlers() {

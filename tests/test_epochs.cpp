@@ -3,8 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <vector>
 
+#include "hmcrad/run.hpp"
 #include "hmcrad/run_state.hpp"
 
 namespace hmcrad {
@@ -68,6 +73,42 @@ TEST(Epochs, EveryRunEndsAtEachMeasurePointAndStartsAsTheShorterRuns) {
     for (std::size_t k = 0; k < shorter.size(); ++k) ASSERT_EQ(shorter[k], longer[k]) << "budget " << budget;
     EXPECT_EQ(shorter.back(), budget);
   }
+}
+
+// The VmFlags of the mapping that holds `p` (/proc/self/smaps), or "" if none does.
+std::string vm_flags_at(const void* p) {
+  const auto at = reinterpret_cast<std::uintptr_t>(p);
+  std::ifstream smaps("/proc/self/smaps");
+  bool inside = false;
+  for (std::string line; std::getline(smaps, line);) {
+    std::uintptr_t lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream range(line);
+    if (range >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(' ') > line.find('-')) {
+      inside = lo <= at && at < hi;
+      continue;
+    }
+    if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+  }
+  return "";
+}
+
+// Epochs grow the heap, and the run asks for huge pages on what it grew by (advise_huge_pages): a
+// block allocated after the last advice is covered once the next epoch advises again. Where the kernel
+// has transparent huge pages the heap's mapping then carries the "hg" flag; the advice changes no
+// value either way.
+TEST(Epochs, TheHeapAnEpochGrewIsAdvisedForHugePages) {
+  keep_freed_memory();
+  std::vector<char> grown(48 << 20, 1);  // under the mmap threshold keep_freed_memory sets: on the heap
+  const char* middle = grown.data() + grown.size() / 2;
+  advise_huge_pages();
+  const std::string flags = vm_flags_at(middle);
+  ASSERT_NE(flags, "") << "no mapping holds the block";
+  if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
+    EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
+  else
+    EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
+  EXPECT_EQ(grown[grown.size() / 2], 1);
 }
 
 }  // namespace

@@ -109,6 +109,9 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
 // per-epoch buffers of the forest's size do not fault their pages in again every epoch. run() calls
 // it; so do the benchmarks that time the exchange.
 void keep_freed_memory();
+// Asks for transparent huge pages on the heap grown since the last call (close_epoch calls it once
+// an epoch): fresh memory then costs one page fault per 2 MB instead of one per 4 kB.
+void advise_huge_pages();
 
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".
 std::string default_checkpoint_path(const std::string& out);
