@@ -2,6 +2,7 @@
 
 #include <malloc.h>
 #include <sched.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <array>
@@ -606,6 +607,9 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
 void request_stop() { g_stop_requested = 1; }
 
 void keep_freed_memory() {
+  static bool done = false;  // the command line calls it before the scene is read, run() again
+  if (done) return;
+  done = true;
   // glibc hands blocks above its mmap threshold (adaptive, at most 32 MB) straight back to the kernel
   // when they are freed, and trims the heap's top beyond its trim threshold. The epoch loop frees and
   // allocates blocks of the forest's size every epoch (its own tallies, MPI's reduce buffers), so
@@ -614,6 +618,20 @@ void keep_freed_memory() {
   // (docs/performance.md). Keeping freed memory in the heap costs at most the largest tallies' size.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  // Even memory touched once costs a fault per 4 kB page: reading a 10^5-triangle mesh and writing
+  // its result faulted in about 130 MB, 32,000 faults, a third of the office scene's serial start and
+  // end (docs/performance.md, "The serial start and end"). So the heap's first kHugeHeap bytes are
+  // asked to be backed by transparent huge pages (2 MB a fault), which the kernel honours where its
+  // setting is "madvise" or "always" and ignores where it is "never". Claiming the block and freeing it
+  // again leaves it as the heap's free top, untouched (only its first page is written), since the
+  // heap is no longer trimmed; later blocks are carved out of it. What grows beyond it is ordinary.
+  constexpr std::size_t kHugeHeap = std::size_t(512) << 20, kHugePage = std::size_t(2) << 20;
+  if (void* block = std::malloc(kHugeHeap)) {
+    const auto first = (reinterpret_cast<std::uintptr_t>(block) + kHugePage - 1) & ~(kHugePage - 1);
+    const auto last = (reinterpret_cast<std::uintptr_t>(block) + kHugeHeap) & ~(kHugePage - 1);
+    if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+    std::free(block);
+  }
 }
 
 void install_stop_handlers() {

@@ -78,6 +78,7 @@ void add_run(CLI::App& app, Action& action, int* argc, char*** argv) {
   cmd->callback([&action, args, argc, argv] {
     action = [args, argc, argv]() -> int {
       install_stop_handlers();  // before MPI's start-up and the scene: a stop request then is kept
+      keep_freed_memory();      // before the scene: its temporaries are the heap's first pages
       Scene scene = load_scene(args->scene);
       apply_flags(*args, scene);
       Comm comm(argc, argv);
