@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
+#include <span>
 #include <unordered_map>
 
 namespace hmcrad {
@@ -66,9 +67,9 @@ std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) { return (std::uint64_t
 // The outline of a group as one closed loop of corners (collinear boundary points dropped), counter-
 // clockwise about the faces' normal; empty when the boundary is not a single simple loop (a hole, two
 // pieces touching at a vertex).
-std::vector<Vec3> outline(const Welded& w, const std::vector<std::size_t>& faces, const Vec3& normal) {
+std::vector<Vec3> outline(const Welded& w, std::span<const std::uint32_t> faces, const Vec3& normal) {
   std::unordered_map<std::uint64_t, int> directed;
-  for (std::size_t f : faces)
+  for (std::uint32_t f : faces)
     for (int k = 0; k < 3; ++k) ++directed[edge_key(w.faces[f][k], w.faces[f][(k + 1) % 3])];
   std::unordered_map<std::uint32_t, std::uint32_t> next;
   std::size_t boundary = 0;
@@ -120,7 +121,7 @@ Shape canonical(const std::vector<Vec3>& corners, ShapeKind kind) {
 
 // One element for the group if its outline is a parallelogram or a triangle that the faces tile
 // exactly (their areas sum to its area: no overlap, no fold).
-bool merge(const Welded& w, const std::vector<std::size_t>& faces, const Vec3& normal, Shape& out) {
+bool merge(const Welded& w, std::span<const std::uint32_t> faces, const Vec3& normal, Shape& out) {
   const std::vector<Vec3> c = outline(w, faces, normal);
   if (c.size() != 3 && c.size() != 4) return false;
   if (c.size() == 4) {
@@ -129,7 +130,7 @@ bool merge(const Welded& w, const std::vector<std::size_t>& faces, const Vec3& n
   }
   const Shape s = canonical(c, c.size() == 3 ? ShapeKind::triangle : ShapeKind::parallelogram);
   double area = 0;
-  for (std::size_t f : faces) area += face_area(w, f);
+  for (std::uint32_t f : faces) area += face_area(w, f);
   if (std::abs(area - s.area()) > 1e-9 * s.area() || dot(s.normal(), normal) < 1 - kChartAngle) return false;
   out = s;
   return true;
@@ -153,44 +154,54 @@ std::vector<Chart> build_charts(const std::vector<MeshTriangle>& triangles) {
   }
 
   // Join faces across edges that exactly two faces share in opposite directions (a consistently wound
-  // manifold edge), when material and plane agree. Directed edges sorted by (from, to), so an edge's
-  // reverse and its multiplicity are found by binary search.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> directed;  // (from << 32 | to, face)
-  directed.reserve(n * 3);
-  for (std::size_t f = 0; f < n; ++f)
-    for (int k = 0; k < 3; ++k)
-      directed.push_back({edge_key(w.faces[f][k], w.faces[f][(k + 1) % 3]), static_cast<std::uint32_t>(f)});
-  std::sort(directed.begin(), directed.end());
-  const auto range = [&](std::uint64_t key) {
-    return std::equal_range(directed.begin(), directed.end(), std::pair<std::uint64_t, std::uint32_t>{key, 0},
-                            [](const auto& l, const auto& r) { return l.first < r.first; });
+  // manifold edge), when material and plane agree. Each face's edges are sorted by their undirected
+  // key (smaller vertex << 32 | larger), so an edge's uses are neighbours: a manifold edge is a run of
+  // exactly two, one each way. Which faces end up joined does not depend on the order of the joins.
+  struct Use {
+    std::uint64_t key;
+    std::uint32_t face;
+    bool forward;  // the face runs along it from the smaller vertex to the larger
   };
-  const double cos_angle = std::cos(kChartAngle);
-  Groups groups(n);
+  std::vector<Use> uses;
+  uses.reserve(n * 3);
   for (std::size_t f = 0; f < n; ++f)
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = w.faces[f][k], b = w.faces[f][(k + 1) % 3];
-      if (a > b) continue;  // each undirected edge once, from its a < b direction
-      const auto same = range(edge_key(a, b)), reverse = range(edge_key(b, a));
-      if (same.second - same.first != 1 || reverse.second - reverse.first != 1) continue;  // manifold only
-      const std::size_t g = reverse.first->second;
-      const Vec3 centroid = (w.points[w.faces[g][0]] + w.points[w.faces[g][1]] + w.points[w.faces[g][2]]) / 3;
-      if (triangles[f].material == triangles[g].material && dot(normal[f], normal[g]) >= cos_angle &&
-          std::abs(dot(normal[f], centroid - w.points[a])) <= tolerance)
-        groups.unite(f, g);
+      if (a != b) uses.push_back({edge_key(std::min(a, b), std::max(a, b)), static_cast<std::uint32_t>(f), a < b});
     }
-
-  constexpr std::size_t kNone = ~std::size_t(0);
-  std::vector<std::size_t> slot(n, kNone);  // group root -> index in `members`
-  std::vector<std::vector<std::size_t>> members;
-  for (std::size_t f = 0; f < n; ++f) {
-    std::size_t& s = slot[groups.find(f)];
-    if (s == kNone) s = members.size(), members.emplace_back();
-    members[s].push_back(f);
+  std::sort(uses.begin(), uses.end(), [](const Use& l, const Use& r) { return l.key < r.key; });
+  const double cos_angle = std::cos(kChartAngle);
+  Groups groups(n);
+  for (std::size_t i = 0; i + 1 < uses.size(); ++i) {
+    if (uses[i].key != uses[i + 1].key) continue;
+    const bool pair = (i + 2 == uses.size() || uses[i + 2].key != uses[i].key) && uses[i].forward != uses[i + 1].forward;
+    const std::size_t f = uses[i].forward ? uses[i].face : uses[i + 1].face;
+    const std::size_t g = uses[i].forward ? uses[i + 1].face : uses[i].face;
+    const auto a = static_cast<std::uint32_t>(uses[i].key >> 32);
+    while (i + 1 < uses.size() && uses[i + 1].key == uses[i].key) ++i;  // past the edge's uses
+    if (!pair) continue;  // manifold, consistently wound edges only
+    const Vec3 centroid = (w.points[w.faces[g][0]] + w.points[w.faces[g][1]] + w.points[w.faces[g][2]]) / 3;
+    if (triangles[f].material == triangles[g].material && dot(normal[f], normal[g]) >= cos_angle &&
+        std::abs(dot(normal[f], centroid - w.points[a])) <= tolerance)
+      groups.unite(f, g);
   }
 
+  // The groups in the order of their first face, each with its faces in order (a counting sort).
+  constexpr std::uint32_t kNone = ~std::uint32_t(0);
+  std::vector<std::uint32_t> slot(n, kNone), group_of(n), start{0};  // group root -> group; face -> group
+  for (std::size_t f = 0; f < n; ++f) {
+    std::uint32_t& s = slot[groups.find(f)];
+    if (s == kNone) s = static_cast<std::uint32_t>(start.size() - 1), start.push_back(0);
+    group_of[f] = s;
+    ++start[s + 1];
+  }
+  for (std::size_t s = 1; s < start.size(); ++s) start[s] += start[s - 1];
+  std::vector<std::uint32_t> order(n), fill(start.begin(), start.end() - 1);
+  for (std::size_t f = 0; f < n; ++f) order[fill[group_of[f]]++] = static_cast<std::uint32_t>(f);
+
   std::vector<Chart> charts;
-  for (const std::vector<std::size_t>& faces : members) {
+  for (std::size_t s = 0; s + 1 < start.size(); ++s) {
+    const std::span<const std::uint32_t> faces(order.data() + start[s], start[s + 1] - start[s]);
     const int material = triangles[faces[0]].material;
     if (faces.size() > 1) {
       // Adjacent pairs can drift along a gently curving surface: the whole group must be flat.

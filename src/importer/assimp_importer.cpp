@@ -290,10 +290,14 @@ class Reader {
   void mesh(const aiMesh& m, const aiMatrix4x4& transform, unsigned material_count, MeshData& out) {
     const std::string what = "mesh '" + std::string(m.mName.C_Str()) + "'";
     if (m.mMaterialIndex >= material_count) fail(what + " uses material " + std::to_string(m.mMaterialIndex) + " of " + std::to_string(material_count));
+    // Each vertex placed once, not at each of the faces that use it: its decimals (to_chars and
+    // from_chars) were most of this function's time.
+    std::vector<Vec3> placed(m.mNumVertices);
     for (unsigned v = 0; v < m.mNumVertices; ++v) {
       const aiVector3D& p = m.mVertices[v];
       if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
         fail(what + " vertex " + std::to_string(v) + " is not finite " + format(Vec3(p.x, p.y, p.z)));
+      placed[v] = transformed(transform, p);
     }
     // A mirroring transform turns counter-clockwise into clockwise: swap two corners to keep the front.
     const bool mirrored = transform.Determinant() < 0;
@@ -309,7 +313,7 @@ class Reader {
         const unsigned index = face.mIndices[k];
         if (index >= m.mNumVertices)
           fail(what + " face " + std::to_string(f) + " uses vertex " + std::to_string(index) + " of " + std::to_string(m.mNumVertices));
-        corner[k] = transformed(transform, m.mVertices[index]);
+        corner[k] = placed[index];
         if (!is_finite(corner[k])) fail(what + " face " + std::to_string(f) + " is not finite after its node's transform");
       }
       if (mirrored) std::swap(corner[1], corner[2]);
