@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -93,22 +95,24 @@ std::string vm_flags_at(const void* p) {
   return "";
 }
 
-// Epochs grow the heap, and the run asks for huge pages on what it grew by (advise_huge_pages): a
-// block allocated after the last advice is covered once the next epoch advises again. Where the kernel
-// has transparent huge pages the heap's mapping then carries the "hg" flag; the advice changes no
-// value either way.
+// Epochs grow the heap, and the run asks for huge pages on what it grew by (advise_huge_pages) beyond
+// the first 512 MB, which keep_freed_memory advises: a block reaching past them is covered once the
+// next epoch advises again. Where the kernel has transparent huge pages the heap's mapping then
+// carries the "hg" flag; the advice changes no value either way. The block is never touched, so it
+// costs address space, not memory.
 TEST(Epochs, TheHeapAnEpochGrewIsAdvisedForHugePages) {
   keep_freed_memory();
-  std::vector<char> grown(48 << 20, 1);  // under the mmap threshold keep_freed_memory sets: on the heap
-  const char* middle = grown.data() + grown.size() / 2;
+  constexpr std::size_t kBlock = std::size_t(640) << 20;  // under the mmap threshold: on the heap
+  std::unique_ptr<char, decltype(&std::free)> grown(static_cast<char*>(std::malloc(kBlock)), &std::free);
+  ASSERT_NE(grown, nullptr);
+  const char* past_first_advice = grown.get() + kBlock - (std::size_t(8) << 20);
   advise_huge_pages();
-  const std::string flags = vm_flags_at(middle);
+  const std::string flags = vm_flags_at(past_first_advice);
   ASSERT_NE(flags, "") << "no mapping holds the block";
   if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
     EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
   else
     EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
-  EXPECT_EQ(grown[grown.size() / 2], 1);
 }
 
 }  // namespace
