@@ -7,6 +7,7 @@
 #include "hmcrad/basis.hpp"
 #include "hmcrad/polynomial_fit.hpp"
 #include "hmcrad/refine.hpp"
+#include "hmcrad/triangulate.hpp"
 
 namespace hmcrad {
 
@@ -66,7 +67,10 @@ std::string estimator_description(Estimator estimator) {
   return "levels: Lepski's choice (kappa " + std::to_string(int(kLepskiKappa)) + ") among the chain's fits of degree " +
          std::to_string(kLevelFitDegree) +
          " from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
-         " hits checked by their Poisson variance under the candidate; negative values raised to 0";
+         " hits checked by their Poisson variance under the candidate; negative values raised to 0; interpolated "
+         "display moved to the leaf's own linear fit where they differ by more than " + std::to_string(int(kEdgeZFrom)) +
+         " standard deviations (fully from " + std::to_string(int(kEdgeZTo)) + "), blended back within " +
+         std::to_string(kEdgeBand).substr(0, 4) + " of the leaf's size from its edges";
 }
 
 // f(x) = K (W + sum_k phi_k(x) m_k / <phi_k^2>), K = watts_per_weight / (photons x area): a sum over
@@ -215,11 +219,76 @@ Solution::Solution(RunFile file, Estimator estimator)
                                         : patch_leaves(f, p, node_irradiance_));
   for (PatchTriangulation& tri : triangulations_) tri.clamp_nonnegative();
   for (Rgb& e : node_irradiance_) e = nonnegative(e);
+  if (estimator_ == Estimator::levels) {
+    edges_.reserve(scene().patches.size());
+    for (int p = 0; p < int(scene().patches.size()); ++p) edges_.push_back(patch_edges(f, file_.state.statistics, p));
+  }
 }
 
 Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const {
   const PatchTriangulation& tri = triangulations_[patch];
-  return interpolate ? tri.interpolate(s, t) : tri.constant(s, t);
+  if (!interpolate) return tri.constant(s, t);
+  if (estimator_ != Estimator::levels) return tri.interpolate(s, t);
+  const LevelFits context{forest(), file_.state.statistics, scene(), file_.state.photons_done,
+                          file_.meta.watts_per_weight, nullptr};
+  return edge_display(context, tri, edges_[patch], s, t);
+}
+
+double edge_distance(const Node& node, double s, double t) {
+  double a, b;
+  node.local(s, t, a, b);
+  if (node.is_triangle()) return std::min({a, b, 1 - a - b});
+  return std::min({a, 1 - a, b, 1 - b});
+}
+
+Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance) {
+  // A smoothstep from 0 on the leaf's boundary to 1 at kEdgeBand inside: the correction vanishes where
+  // the leaf meets its neighbours, so the display is continuous whatever each leaf's own fit says.
+  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
+  const double band = x * x * (3 - 2 * x);
+  Rgb out = interpolated;
+  if (!(band > 0)) return out;
+  for (int ch = 0; ch < kChannels; ++ch) {
+    const double d = own[ch] - interpolated[ch];
+    if (d == 0) continue;
+    const double z = own_variance[ch] > 0 ? std::abs(d) / std::sqrt(own_variance[ch]) : kEdgeZTo;
+    const double take = std::clamp((z - kEdgeZFrom) / (kEdgeZTo - kEdgeZFrom), 0.0, 1.0);
+    out[ch] += band * take * d;
+  }
+  return out;
+}
+
+PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch) {
+  PatchEdges out;
+  out.leaf = patch_leaf_nodes(forest, patch);
+  out.mean_weight.reserve(out.leaf.size());
+  for (NodeId id : out.leaf) {
+    NodeId judge = id;
+    while (statistics.hits[judge] < kMinLevelHits && forest.parent(judge) != kNoNode) judge = forest.parent(judge);
+    Rgb w;
+    for (int ch = 0; ch < kChannels; ++ch) {
+      const double sum = statistics.weight[judge][ch];
+      w[ch] = sum > 0 ? statistics.weight_sq[judge][ch] / sum : 0.0;
+    }
+    out.mean_weight.push_back(w);
+  }
+  return out;
+}
+
+Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t) {
+  const Rgb interpolated = tri.interpolate(s, t);
+  s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
+  const std::uint32_t leaf = tri.locate_leaf(s, t);
+  const NodeId id = edges.leaf[leaf];
+  const double distance = edge_distance(context.forest.node(id), s, t);
+  if (!(distance > 0)) return interpolated;
+  const LevelEstimate own = level_estimate(context.forest, context.statistics, id, context.scene, context.photons,
+                                           context.watts_per_weight, s, t);
+  Rgb variance = own.variance;
+  if (!own.usable)
+    for (int ch = 0; ch < kChannels; ++ch)
+      variance[ch] = std::max(variance[ch], own.poisson * edges.mean_weight[leaf][ch] * std::max(0.0, interpolated[ch]));
+  return nonnegative(edge_corrected(interpolated, own.value, variance, distance));
 }
 
 }  // namespace hmcrad

@@ -529,6 +529,112 @@ TEST(LevelEstimator, DarkLeavesKeepTheirZero) {
   }
 }
 
+// ---- the edge rule of the interpolated display (edge_display) -----------------------------------
+
+// A depth-5 grid lit by density d, its leaves valued by Lepski's choice (cubic levels) as Solution does,
+// triangulated; display(s, t) is edge_display, plain(s, t) the triangulation's interpolation alone.
+struct EdgeGrid {
+  Scene scene = unit_floor();
+  Tree tree{Forest::uniform(1, 5)};
+  std::uint64_t photons;
+  LevelFitTable fits;
+  std::vector<PatchTriangulation> tri;
+  PatchEdges edges;
+  template <class D>
+  EdgeGrid(D d, double peak, std::uint64_t n, std::uint64_t seed) : photons(n) {
+    EpochTally tally;
+    tally.reset(tree.f.size());
+    std::mt19937_64 rng(seed);
+    shoot_density(d, peak, tree.f, tally, photons, rng);
+    tree.st.add(tree.f, tally);
+    fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, kLevelFitDegree);
+    std::vector<Rgb> value(tree.f.size()), ds(tree.f.size()), dt(tree.f.size());
+    for (NodeId id : tree.f.current_nodes()) {
+      const Node n = tree.f.node(id);
+      const LevelEstimate e = choose_level(context(), id, n.s0() + 0.5 * n.size(), n.t0() + 0.5 * n.size());
+      value[id] = e.value, ds[id] = e.fit.ds, dt[id] = e.fit.dt;
+    }
+    tri.emplace_back(patch_leaves(tree.f, 0, value, ds, dt));
+    tri[0].clamp_nonnegative();
+    edges = patch_edges(tree.f, tree.st, 0);
+  }
+  LevelFits context() const { return {tree.f, tree.st, scene, photons, 1.0, &fits}; }
+  double display(double s, double t) const { return edge_display(context(), tri[0], edges, s, t)[0]; }
+  double plain(double s, double t) const { return tri[0].interpolate(s, t)[0]; }
+};
+
+// The rule itself: no change within kEdgeZFrom standard deviations or on the leaf's boundary; the own
+// fit from kEdgeZTo on, beyond the band; a zero variance (a leaf without hits) counts as past kEdgeZTo.
+TEST(EdgeRule, MovesOnlyBeyondItsNoiseAndNeverOnTheBoundary) {
+  const Rgb interp(1, 1, 1), var(0.01, 0.01, 0.01);  // sd 0.1
+  EXPECT_EQ(edge_corrected(interp, Rgb(1.29, 0.71, 1), var, 0.3)[0], 1.0);
+  EXPECT_EQ(edge_corrected(interp, Rgb(1.29, 0.71, 1), var, 0.3)[1], 1.0);
+  const Rgb far = edge_corrected(interp, Rgb(1.6, 0.4, 0.0), var, 0.3);
+  EXPECT_DOUBLE_EQ(far[0], 1.6);
+  EXPECT_DOUBLE_EQ(far[1], 0.4);
+  EXPECT_DOUBLE_EQ(far[2], 0.0);
+  EXPECT_DOUBLE_EQ(edge_corrected(interp, Rgb(1.4, 1, 1), var, 0.3)[0], 1.2);  // z = 4: half way
+  EXPECT_EQ(edge_corrected(interp, Rgb(0, 0, 0), Rgb(), 0.0)[0], 1.0);  // on the boundary
+  EXPECT_DOUBLE_EQ(edge_corrected(interp, Rgb(0, 0, 0), Rgb(), 0.3)[0], 0.0);
+  const double half_band = edge_corrected(interp, Rgb(0, 0, 0), Rgb(), 0.5 * kEdgeBand)[0];
+  EXPECT_GT(half_band, 0.0);
+  EXPECT_LT(half_band, 1.0);
+}
+
+// A dark strip (no light for s < 0.3, the edge inside the leaf [9/32, 10/32]) at 10^6 photons, ~780
+// hits a lit leaf. The interpolation between the dark leaf [8/32, 9/32]'s centre and the edge leaf's
+// lights the dark leaf's right half; its own fit is 0 with no hits, which the Poisson test rejects
+// wherever the interpolation predicts more than kEdgeZTo^2 = 25 hits in it (about 3% of a lit leaf's),
+// so there the display is exactly 0 where the plain interpolation is not (at 4 points across the leaf's
+// right half in each of the 32 rows: >= 90% lit by the interpolation, >= 2/3 exactly 0 in the display,
+// the rest, nearer the centre where fewer hits are predicted, moved part of the way: the display's sum
+// at most 2% of the interpolation's, never above it). On every leaf boundary the display equals the
+// interpolation (continuity).
+TEST(EdgeRule, DarkLeafBesideAnEdgeShowsItsZero) {
+  const double edge = 0.3;
+  const EdgeGrid g([edge](double s, double) { return s < edge ? 0.0 : 1.0; }, 1.0, 1000000, 61);
+  int lit_plain = 0, dark_shown = 0, points = 0;
+  double plain_sum = 0, display_sum = 0;
+  for (int j = 0; j < 32; ++j)
+    for (double a : {0.55, 0.7, 0.85, 0.95}) {
+      const double s = (8 + a) / 32, t = (j + 0.5) / 32;
+      ++points;
+      lit_plain += g.plain(s, t) > 0.01;
+      dark_shown += g.display(s, t) == 0.0;
+      plain_sum += g.plain(s, t), display_sum += g.display(s, t);
+      EXPECT_LE(g.display(s, t), g.plain(s, t));
+    }
+  EXPECT_GE(lit_plain, points * 9 / 10);  // the smear the rule removes: the comparison can fail
+  EXPECT_GE(dark_shown, points * 2 / 3);
+  EXPECT_LE(display_sum, 0.02 * plain_sum);
+  for (int j = 0; j <= 32; ++j)
+    for (int i = 0; i <= 32; ++i) {
+      const double s = i / 32.0, t = std::min(1.0, (j + 0.37) / 32);
+      EXPECT_EQ(g.display(s, t), g.plain(s, t)) << s << " " << t;
+    }
+}
+
+// Flat light at 10^6 photons (~780 hits a leaf, 1024 leaves): the plain interpolation is right within
+// its noise, and a leaf's own fit differs from it by more than kEdgeZFrom of its standard deviations
+// with probability ~0.3% at a point (the interpolation's own noise, mostly a coarse level's, is small
+// beside a leaf's). At 4 points in each leaf, at most 2% may move (about 7 times the expected rate;
+// points of one leaf move together, so the count is lumpy).
+TEST(EdgeRule, FlatLightIsLeftAlone) {
+  for (std::uint64_t seed : {71, 72}) {
+    const EdgeGrid g([](double, double) { return 1.0; }, 1.0, 1000000, seed);
+    int moved = 0, points = 0;
+    for (int j = 0; j < 32; ++j)
+      for (int i = 0; i < 32; ++i)
+        for (auto [a, b] : {std::pair{0.3, 0.3}, {0.7, 0.3}, {0.3, 0.7}, {0.6, 0.6}}) {
+          const double s = (i + a) / 32, t = (j + b) / 32;
+          const double d = std::abs(g.display(s, t) - g.plain(s, t));
+          ++points;
+          moved += d > 0;
+        }
+    EXPECT_LE(moved, points / 50) << "seed " << seed;
+  }
+}
+
 // ---- polynomial fits from the subtree's moments (fit_polynomial) ----------------------------------
 
 // Noiseless tallies of an irradiance E over three epochs of an adaptive forest: every deepest node d

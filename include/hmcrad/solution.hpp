@@ -101,6 +101,35 @@ LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistic
                            const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
                            double t, int* chosen_depth = nullptr, double kappa = kLepskiKappa);
 
+// The edge rule of the interpolated display (docs/criteria.md, "Edges inside the display"). The
+// triangulation interpolates between leaf centres, so where the light changes sharply within a leaf or
+// two (a shadow's or a caustic's edge, a lamp's outline) it averages across the edge; the leaf's own
+// linear fit (from its own tallies alone) does not. Inside a leaf the display moves from the
+// interpolation to the leaf's own fit where the two differ by more than kEdgeZFrom of the own fit's
+// standard deviations, fully from kEdgeZTo, per channel; within kEdgeBand of the leaf's size from its
+// boundary it blends back to the interpolation, so the surface stays continuous.
+inline constexpr double kEdgeZFrom = 3.0, kEdgeZTo = 5.0, kEdgeBand = 0.02;
+// How far (s, t) lies inside `node`, in its own coordinates: the distance to the cell's nearest edge
+// (0 on its boundary, 1/2 at a square's centre, 1/3 at a triangle's centroid; negative outside).
+double edge_distance(const Node& node, double s, double t);
+// The display's value at a point `distance` inside its leaf (edge_distance): `interpolated` moved
+// towards `own` (the leaf's own fit there) by the edge rule, with `own_variance` that fit's variance.
+Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance);
+// What the edge rule needs of one patch: its leaves in triangulation order, and for each the mean weight
+// of a hit (sum w^2 / W) of its nearest ancestor-or-self with enough hits to judge its variance by, for
+// a leaf with too few hits (as choose_level's few-hits rule).
+struct PatchEdges {
+  std::vector<NodeId> leaf;
+  std::vector<Rgb> mean_weight;
+};
+PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch);
+// The interpolated display at (s, t) of a patch whose triangulation `tri` carries the chosen levels'
+// values: tri.interpolate corrected by the edge rule with the leaf's own linear fit (level_estimate). A
+// leaf with too few hits to judge its own variance is judged by the variance its hits would have if the
+// interpolation were the light (Poisson, with its mean_weight), never below its own, so a dark leaf
+// (no hits where the interpolation predicts more than kEdgeZFrom^2 of them) shows its zero.
+Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t);
+
 class Solution {
  public:
   explicit Solution(RunFile file, Estimator estimator = Estimator::levels);
@@ -113,7 +142,8 @@ class Solution {
   const Forest& forest() const { return file_.state.forest; }
   const PatchTriangulation& triangulation(int patch) const { return triangulations_[patch]; }
 
-  // W/m^2 per channel at (s, t) on a patch: the leaf's constant value, or interpolated.
+  // W/m^2 per channel at (s, t) on a patch: the leaf's constant value, or interpolated (with the levels
+  // estimator, corrected at edges by the edge rule: edge_display).
   Rgb irradiance(int patch, double s, double t, bool interpolate) const;
   Rgb radiosity(int patch, double s, double t, bool interpolate) const {
     return scene().patches[patch].reflectance * irradiance(patch, s, t, interpolate);
@@ -129,6 +159,7 @@ class Solution {
   Estimator estimator_;
   std::vector<Rgb> node_irradiance_;
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
+  std::vector<PatchEdges> edges_;                    // per patch, for the edge rule (levels only)
 };
 
 }  // namespace hmcrad
