@@ -276,19 +276,33 @@ PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, i
 }
 
 Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t) {
-  const Rgb interpolated = tri.interpolate(s, t);
+  const TriangleLocation at = tri.locate(s, t);
+  const auto& corner = tri.triangles()[at.triangle].v;
+  Rgb interpolated, lo, hi;
+  for (int k = 0; k < 3; ++k) {
+    const Rgb& v = tri.vertices()[corner[k]].value;
+    interpolated += v * at.bary[k];
+    for (int ch = 0; ch < kChannels; ++ch) {
+      lo[ch] = k == 0 ? v[ch] : std::min(lo[ch], v[ch]);
+      hi[ch] = k == 0 ? v[ch] : std::max(hi[ch], v[ch]);
+    }
+  }
   s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
-  const std::uint32_t leaf = tri.locate_leaf(s, t);
-  const NodeId id = edges.leaf[leaf];
+  const NodeId id = edges.leaf[at.leaf];
   const double distance = edge_distance(context.forest.node(id), s, t);
   if (!(distance > 0)) return interpolated;
   const LevelEstimate own = level_estimate(context.forest, context.statistics, id, context.scene, context.photons,
                                            context.watts_per_weight, s, t);
-  Rgb variance = own.variance;
-  if (!own.usable)
-    for (int ch = 0; ch < kChannels; ++ch)
-      variance[ch] = std::max(variance[ch], own.poisson * edges.mean_weight[leaf][ch] * std::max(0.0, interpolated[ch]));
-  return nonnegative(edge_corrected(interpolated, own.value, variance, distance));
+  Rgb variance = own.variance, limited;
+  for (int ch = 0; ch < kChannels; ++ch) {
+    if (!own.usable)
+      variance[ch] = std::max(variance[ch], own.poisson * edges.mean_weight[at.leaf][ch] * std::max(0.0, interpolated[ch]));
+    // A limiter: the own fit only within the values around the point (the triangle's vertices). A linear
+    // fit to a step within one leaf overshoots it by up to a quarter at the lit edge (the L2 projection
+    // of a half-lit cell is 1.25 there), which would show as a bright rim along a shadow.
+    limited[ch] = std::clamp(own.value[ch], lo[ch], hi[ch]);
+  }
+  return nonnegative(edge_corrected(interpolated, limited, variance, distance));
 }
 
 }  // namespace hmcrad

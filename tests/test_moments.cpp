@@ -614,6 +614,23 @@ TEST(EdgeRule, DarkLeafBesideAnEdgeShowsItsZero) {
     }
 }
 
+// A step inside a leaf (twice the light for s < 0.3; the edge at 60% of the leaf [9/32, 10/32]) at 4 x
+// 10^6 photons (~3,000 hits a leaf, 1.8% noise). That leaf's own linear fit (the L2 projection of the
+// step) overshoots the bright side by 16% at its left edge (mean 1.6, slope -1.44 a leaf: 2.32 at a = 0
+// for a step of 2 to 1), far beyond kEdgeZTo of its noise, so the rule takes it there; the limiter holds
+// it within the values of the triangle's vertices, bright leaves' centres within ~3 x 1.8% of the truth.
+// Without the limiter the display reaches 1.21 x the bright truth at these points (this seed).
+TEST(EdgeRule, StepInsideALeafDoesNotOvershoot) {
+  const double edge = 0.3, mean = 2 * edge + (1 - edge);
+  const EdgeGrid g([edge](double s, double) { return s < edge ? 2.0 : 1.0; }, 2.0, 4000000, 81);
+  const double bright = 0.8 * 2 / mean;
+  double highest = 0;
+  for (int j = 0; j < 32; ++j)
+    for (double a : {0.05, 0.1, 0.15}) highest = std::max(highest, g.display((9 + a) / 32, (j + 0.5) / 32));
+  EXPECT_LE(highest, (1 + 3 * 0.018) * bright);
+  EXPECT_GT(highest, 0.9 * bright);  // the rule did take the bright side
+}
+
 // Flat light at 10^6 photons (~780 hits a leaf, 1024 leaves): the plain interpolation is right within
 // its noise, and a leaf's own fit differs from it by more than kEdgeZFrom of its standard deviations
 // with probability ~0.3% at a point (the interpolation's own noise, mostly a coarse level's, is small
