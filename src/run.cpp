@@ -3,6 +3,7 @@
 #include <malloc.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -539,6 +540,7 @@ bool sparse_pays(std::uint64_t touched_over_ranks, std::size_t nodes) {
 std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, const ExactStats& stats,
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now,
                           const LookAhead* ahead) {
+  advise_huge_pages();
   const auto t0 = Clock::now();
   const bool look_ahead = ahead && ahead->next.ahead && ahead->next.last > ahead->next.first;
   std::vector<NodeId> touched = tally.touched();
@@ -550,11 +552,13 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
   if (comm.size() > 1 && sparse_pays(touched_over_ranks, tally.node_count())) {
     const std::vector<std::uint64_t> records = comm.gather_all(tally.pack(touched));
     if (comm.is_root()) {
-      // The root's own rows are in place; the others' (its own records come first) are added.
+      // The root's own rows are in place; the others' (its own records come first) are added. The
+      // tally lists the rows it touched as it goes, which touched() sorts, or finds by a scan of the
+      // hit column where that is cheaper than sorting every rank's ids, repeats and all.
       const std::size_t own = touched.size() * (EpochTally::kFields + 1);
-      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), touched);
-      std::sort(touched.begin(), touched.end());
-      touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+      std::vector<NodeId> added;
+      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), added);
+      touched = tally.touched();
     }
     bytes_in += touched_over_ranks * (EpochTally::kFields + 1) * sizeof(std::uint64_t);
   } else if (comm.size() > 1) {
@@ -624,7 +628,8 @@ void keep_freed_memory() {
   // asked to be backed by transparent huge pages (2 MB a fault), which the kernel honours where its
   // setting is "madvise" or "always" and ignores where it is "never". Claiming the block and freeing it
   // again leaves it as the heap's free top, untouched (only its first page is written), since the
-  // heap is no longer trimmed; later blocks are carved out of it. What grows beyond it is ordinary.
+  // heap is no longer trimmed; later blocks are carved out of it. What grows beyond it is advised
+  // once an epoch (advise_huge_pages).
   constexpr std::size_t kHugeHeap = std::size_t(512) << 20, kHugePage = std::size_t(2) << 20;
   if (void* block = std::malloc(kHugeHeap)) {
     const auto first = (reinterpret_cast<std::uintptr_t>(block) + kHugePage - 1) & ~(kHugePage - 1);
@@ -632,6 +637,33 @@ void keep_freed_memory() {
     if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
     std::free(block);
   }
+  // Beyond that block, the heap grows in steps of 64 MB (address space only: a page costs memory once
+  // touched), so that advise_huge_pages, called once an epoch, covers what the next epoch allocates
+  // there before it is touched (a large forest's tallies and statistics outgrow 512 MB).
+  mallopt(M_TOP_PAD, 64 << 20);
+  advise_huge_pages();
+}
+
+void advise_huge_pages() {
+  // The forest's arrays, its statistics, the tallies and the exchange's buffers grow with the forest,
+  // and each growth writes fresh pages. In this VM a fault costs about 14 us per 4 kB page and about
+  // 120 us per 2 MB one (docs/performance.md, "Fresh pages and huge pages"). keep_freed_memory
+  // advises the heap's first 512 MB; this advises what the heap has grown by since (the whole heap
+  // the first time). Advice already given stays; the heap's new top is a new range, hence once an
+  // epoch.
+  constexpr std::uintptr_t kHuge = std::uintptr_t(2) << 20;
+  static std::uintptr_t from = [] {
+    std::ifstream maps("/proc/self/maps");
+    for (std::string line; std::getline(maps, line);)
+      if (line.ends_with("[heap]")) return std::uintptr_t(std::stoull(line.substr(0, line.find('-')), nullptr, 16));
+    return std::uintptr_t(0);
+  }();
+  if (from == 0) return;  // no heap found: nothing to advise
+  const std::uintptr_t start = (from + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t top = reinterpret_cast<std::uintptr_t>(sbrk(0)) & ~(kHuge - 1);
+  if (top <= start) return;
+  // Advice only: a kernel without transparent huge pages refuses it, and the heap works as before.
+  if (madvise(reinterpret_cast<void*>(start), top - start, MADV_HUGEPAGE) == 0) from = top;
 }
 
 void install_stop_handlers() {
