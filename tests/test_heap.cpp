@@ -1,0 +1,48 @@
+// The allocator set-up a run makes before it reads the scene (keep_freed_memory, run.hpp).
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "hmcrad/run.hpp"
+
+namespace {
+
+// The VmFlags line of the mapping in /proc/self/smaps that holds `p`, or "" if none does.
+std::string vm_flags_of(const void* p) {
+  const auto at = reinterpret_cast<std::uintptr_t>(p);
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    std::uintptr_t lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream range(line);
+    if (range >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(':') > line.find(' ')) {
+      inside = lo <= at && at < hi;
+    } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+      return line;
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
+// A block of the size of a large scene's arrays comes from the heap's region that asks for
+// transparent huge pages ("hg" in its mapping's flags). Without the set-up, glibc maps a block this
+// large on its own, without the flag, and returns it to the kernel when it is freed.
+TEST(Heap, LargeBlocksComeFromTheRegionBackedByHugePages) {
+  hmcrad::keep_freed_memory();
+  constexpr std::size_t kSize = std::size_t(64) << 20;
+  char* block = static_cast<char*>(std::malloc(kSize));
+  ASSERT_NE(block, nullptr);
+  // Its middle: the region starts at the first 2 MB boundary in the heap, which may be inside the block.
+  const std::string flags = vm_flags_of(block + kSize / 2);
+  std::free(block);
+  ASSERT_FALSE(flags.empty()) << "no mapping in /proc/self/smaps holds the block";
+  EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
+}
