@@ -3,15 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <memory>
-#include <sstream>
-#include <string>
 #include <vector>
 
-#include "hmcrad/run.hpp"
 #include "hmcrad/run_state.hpp"
 
 namespace hmcrad {
@@ -75,44 +68,6 @@ TEST(Epochs, EveryRunEndsAtEachMeasurePointAndStartsAsTheShorterRuns) {
     for (std::size_t k = 0; k < shorter.size(); ++k) ASSERT_EQ(shorter[k], longer[k]) << "budget " << budget;
     EXPECT_EQ(shorter.back(), budget);
   }
-}
-
-// The VmFlags of the mapping that holds `p` (/proc/self/smaps), or "" if none does.
-std::string vm_flags_at(const void* p) {
-  const auto at = reinterpret_cast<std::uintptr_t>(p);
-  std::ifstream smaps("/proc/self/smaps");
-  bool inside = false;
-  for (std::string line; std::getline(smaps, line);) {
-    std::uintptr_t lo = 0, hi = 0;
-    char dash = 0;
-    std::istringstream range(line);
-    if (range >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(' ') > line.find('-')) {
-      inside = lo <= at && at < hi;
-      continue;
-    }
-    if (inside && line.rfind("VmFlags:", 0) == 0) return line;
-  }
-  return "";
-}
-
-// Epochs grow the heap, and the run asks for huge pages on what it grew by (advise_huge_pages) beyond
-// the first 512 MB, which keep_freed_memory advises: a block reaching past them is covered once the
-// next epoch advises again. Where the kernel has transparent huge pages the heap's mapping then
-// carries the "hg" flag; the advice changes no value either way. The block is never touched, so it
-// costs address space, not memory.
-TEST(Epochs, TheHeapAnEpochGrewIsAdvisedForHugePages) {
-  keep_freed_memory();
-  constexpr std::size_t kBlock = std::size_t(640) << 20;  // under the mmap threshold: on the heap
-  std::unique_ptr<char, decltype(&std::free)> grown(static_cast<char*>(std::malloc(kBlock)), &std::free);
-  ASSERT_NE(grown, nullptr);
-  const char* past_first_advice = grown.get() + kBlock - (std::size_t(8) << 20);
-  advise_huge_pages();
-  const std::string flags = vm_flags_at(past_first_advice);
-  ASSERT_NE(flags, "") << "no mapping holds the block";
-  if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
-    EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
-  else
-    EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
 }
 
 }  // namespace

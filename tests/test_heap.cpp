@@ -3,7 +3,9 @@
 
 #include <cstdint>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 
@@ -45,4 +47,24 @@ TEST(Heap, LargeBlocksComeFromTheRegionBackedByHugePages) {
   std::free(block);
   ASSERT_FALSE(flags.empty()) << "no mapping in /proc/self/smaps holds the block";
   EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
+}
+
+// Epochs grow the heap, and the run asks for huge pages on what it grew by (advise_huge_pages) beyond
+// the first 512 MB, which keep_freed_memory advises: a block reaching past them is covered once the
+// next epoch advises again. Where the kernel has transparent huge pages the heap's mapping then
+// carries the "hg" flag; the advice changes no value either way. The block is never touched, so it
+// costs address space, not memory.
+TEST(Heap, WhatAnEpochGrowsBeyondTheFirstRegionIsAdvisedOnceAnEpoch) {
+  hmcrad::keep_freed_memory();
+  constexpr std::size_t kBlock = std::size_t(640) << 20;  // under the mmap threshold: on the heap
+  std::unique_ptr<char, decltype(&std::free)> grown(static_cast<char*>(std::malloc(kBlock)), &std::free);
+  ASSERT_NE(grown, nullptr);
+  const char* past_first_advice = grown.get() + kBlock - (std::size_t(8) << 20);
+  hmcrad::advise_huge_pages();
+  const std::string flags = vm_flags_of(past_first_advice);
+  ASSERT_NE(flags, "") << "no mapping holds the block";
+  if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
+    EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
+  else
+    EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
 }
