@@ -30,7 +30,13 @@ rank_pid() {
     grep -qz "^OMPI_COMM_WORLD_RANK=$2$" "/proc/$p/environ" 2>/dev/null && { echo "$p"; return; }
   done
 }
-no_processes_left() { ! pgrep -f "hmcrad run .*--out $1" >/dev/null; }
+# No `hmcrad run ... --out OUT` is left that runs in this test's directory (the same test run from
+# another checkout at the same time has its own directory, and its processes are not ours).
+no_processes_left() {
+  local p
+  for p in $(pgrep -f "hmcrad run .*--out $1"); do [[ /proc/$p/cwd -ef $WORK ]] && return 1; done
+  return 0
+}
 # start_held POINT:N NAME OUT ERR [ARGS...]: a 2-rank run in the background, held at fault POINT:N
 # until the file NAME is removed (HMCRAD_FAULT_HOLD); returns once it is held. pid = mpirun's.
 start_held() {
