@@ -1,4 +1,6 @@
 // The allocator set-up a run makes before it reads the scene (keep_freed_memory, run.hpp).
+// The sanitize preset leaves these tests out: AddressSanitizer replaces glibc's allocator, which is what
+// they check (CMakePresets.json).
 #include <gtest/gtest.h>
 
 #include <cstdint>
