@@ -556,8 +556,7 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
       // tally lists the rows it touched as it goes, which touched() sorts, or finds by a scan of the
       // hit column where that is cheaper than sorting every rank's ids, repeats and all.
       const std::size_t own = touched.size() * (EpochTally::kFields + 1);
-      std::vector<NodeId> added;
-      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own), added);
+      tally.add_packed(std::span<const std::uint64_t>(records).subspan(own));
       touched = tally.touched();
     }
     bytes_in += touched_over_ranks * (EpochTally::kFields + 1) * sizeof(std::uint64_t);

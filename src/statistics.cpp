@@ -61,13 +61,12 @@ std::vector<std::uint64_t> EpochTally::pack(const std::vector<NodeId>& ids) cons
   return out;
 }
 
-void EpochTally::add_packed(std::span<const std::uint64_t> records, std::vector<NodeId>& ids) {
+void EpochTally::add_packed(std::span<const std::uint64_t> records) {
   if (records.size() % (kFields + 1) != 0) throw std::logic_error("EpochTally::add_packed: partial record");
   for (std::size_t at = 0; at < records.size(); at += kFields + 1) {
     const std::uint64_t id = records[at];
     if (id >= node_count()) throw std::logic_error("EpochTally::add_packed: node " + std::to_string(id) + " out of range");
     add_row(static_cast<NodeId>(id), &records[at + 1]);
-    ids.push_back(static_cast<NodeId>(id));
   }
 }
 

@@ -514,11 +514,10 @@ TEST(EpochTallyPack, RoundTripsTheTouchedRows) {
   for (NodeId id : {3, 17, 17, 49}) a.record(id, Hit{0, 0, 0, Rgb(0.25, 0.5, 1)}, {0.25, -0.125});
   const std::vector<NodeId> touched = a.touched();
   EXPECT_EQ(touched, (std::vector<NodeId>{3, 17, 49}));
-  std::vector<NodeId> ids;
-  b.add_packed(a.pack(touched), ids);
+  b.add_packed(a.pack(touched));
   EXPECT_EQ(b.data(), a.data());
-  EXPECT_EQ(ids, touched);
-  EXPECT_THROW(b.add_packed(std::vector<std::uint64_t>{999, 1, 2, 3, 4, 5, 6, 7}, ids), std::logic_error);
+  EXPECT_EQ(b.touched(), touched);
+  EXPECT_THROW(b.add_packed(std::vector<std::uint64_t>{999, 1, 2, 3, 4, 5, 6, 7}), std::logic_error);
 }
 
 // The tally clears and merges only the rows it touched; every path must leave it as a plain

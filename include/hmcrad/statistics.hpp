@@ -96,8 +96,8 @@ class EpochTally {
   std::vector<NodeId> touched() const;
   // Those rows as (id, fields...) records, and adding such records back (exactly).
   std::vector<std::uint64_t> pack(const std::vector<NodeId>& ids) const;
-  // Adds packed records to this tally; appends the ids it added to `ids` (unsorted, may repeat).
-  void add_packed(std::span<const std::uint64_t> records, std::vector<NodeId>& ids);
+  // Adds packed records to this tally (touched() then lists their rows too).
+  void add_packed(std::span<const std::uint64_t> records);
 
   // Every row, for a dense exchange. Whoever writes through it may touch any row, so the tally
   // forgets which rows it touched and finds them again by looking (touched(), reset()).
