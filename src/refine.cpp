@@ -98,6 +98,10 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   criterion.stages = multistage ? table : std::vector<Stage>{table.back()};
   if (criterion.measure == Measure::variance) check_setting("confidence", settings.confidence);
   criterion.k = 1.0 / std::sqrt(settings.confidence);
+  // Stricter than the test inside the node: four edges and three channels are compared at each stage,
+  // and neighbours of unequal size carry unequal curvature bias at their shared edge (docs/criteria.md,
+  // "Edges between leaves": k gave scene2 20% more leaves for no gain, sqrt(2) k 1%).
+  if (criterion.measure == Measure::variance && !criterion.linear) criterion.neighbour_k = std::sqrt(2.0) * criterion.k;
   criterion.retest = settings.retest_after_last_stage;
   return criterion;
 }
@@ -260,6 +264,101 @@ bool linear_differs(const Forest& forest, const NodeStatistics& st, NodeId id, N
   return energy > 2 * noise && energy > 0;
 }
 
+// ---- the neighbour test -----------------------------------------------------------------------
+//
+// A sharp edge that lies on or near the boundary between two leaves shows in neither leaf's previews
+// (each side is smooth inside), yet the display interpolates between the two leaves' centres across
+// it. It shows as a jump between the two leaves' own linear fits where they meet: docs/criteria.md,
+// "Edges between leaves".
+
+// A node's own linear fit (its W and moments since its start) at a patch point, per channel, in weight
+// per photon and unit of patch-area fraction, with its variance K^2 sum w^2 (1 + sum_k phi_k^2 /
+// <phi_k^2>) (the display's, without removing W^2 / N, which only lowers it).
+struct BoundaryFit {
+  double value[kChannels] = {}, variance[kChannels] = {};
+  double scale = 0;       // K = 1 / (photons since the node's start x its area fraction)
+  double spread = 0;      // sum_k phi_k^2 / <phi_k^2> at the point
+  double hit_weight = 0;  // sum w^2 / sum w over the channels: what a hit typically carries
+  std::uint64_t hits = 0;
+};
+
+BoundaryFit boundary_fit(const Forest& forest, const NodeStatistics& st, NodeId id, double s, double t,
+                         std::uint64_t photon_now) {
+  BoundaryFit out;
+  const Node n = forest.node(id);
+  if (photon_now <= n.start_photon) return out;
+  out.scale = 1.0 / (double(photon_now - n.start_photon) * n.area_fraction());
+  double a, b;
+  n.local(s, t, a, b);
+  const bool triangle = n.is_triangle();
+  const BasisValues phi = linear_basis(triangle, a, b), norm = basis_norm(triangle);
+  out.spread = phi[0] * phi[0] / norm[0] + phi[1] * phi[1] / norm[1];
+  double weight = 0, weight_sq = 0;
+  for (int ch = 0; ch < kChannels; ++ch) {
+    const double w = st.weight[id][ch], w2 = st.weight_sq[id][ch];
+    const double m[kBasis] = {st.moment1[id][ch], st.moment2[id][ch]};
+    out.value[ch] = out.scale * (w + phi[0] * m[0] / norm[0] + phi[1] * m[1] / norm[1]);
+    out.variance[ch] = out.scale * out.scale * w2 * (1 + out.spread);
+    weight += w, weight_sq += w2;
+  }
+  out.hit_weight = weight > 0 ? weight_sq / weight : 0;
+  out.hits = st.hits[id];
+  return out;
+}
+
+// Below this many hits a node's own sum of squares is too rough to judge by (the display's few-hits
+// rule, "The multi-level estimator"): its variance is taken as that of the hits it would have if the
+// other side's fit were the light there, so a dark neighbour of a lit node is a difference.
+constexpr std::uint64_t kFewHits = 16;
+
+// The midpoints of a cell's edges, and points just outside them, in the cell's own coordinates.
+struct EdgeProbe {
+  double mid[2], out[2];
+};
+constexpr double kOutside = 1e-3;
+constexpr EdgeProbe kSquareEdges[4] = {{{0, 0.5}, {-kOutside, 0.5}},
+                                       {{1, 0.5}, {1 + kOutside, 0.5}},
+                                       {{0.5, 0}, {0.5, -kOutside}},
+                                       {{0.5, 1}, {0.5, 1 + kOutside}}};
+constexpr EdgeProbe kTriangleEdges[3] = {{{0.5, 0}, {0.5, -kOutside}},
+                                         {{0, 0.5}, {-kOutside, 0.5}},
+                                         {{0.5, 0.5}, {0.5 + kOutside, 0.5 + kOutside}}};
+
+// The current node across each edge of `id` (on the same patch): does its own fit at the edge's
+// midpoint differ from id's by more than k standard deviations of the difference, in any channel?
+bool neighbour_differs(const Forest& forest, const NodeStatistics& st, NodeId id, double k,
+                       std::uint64_t photon_now) {
+  if (st.hits[id] < kFewHits) return false;
+  const Node n = forest.node(id);
+  const Node patch = forest.node(forest.root(n.patch));
+  const bool triangle = n.is_triangle();
+  const EdgeProbe* edges = triangle ? kTriangleEdges : kSquareEdges;
+  const int count = triangle ? 3 : 4;
+  for (int e = 0; e < count; ++e) {
+    double s, t, s_out, t_out;
+    n.patch_point(edges[e].mid[0], edges[e].mid[1], s, t);
+    n.patch_point(edges[e].out[0], edges[e].out[1], s_out, t_out);
+    if (!patch.contains(s_out, t_out)) continue;  // the patch's own boundary
+    // The leaf across the edge, or where it is finer its ancestor of the node's own size: every node
+    // keeps counting the hits in its area, so that cell's fit holds as many hits as the node's, where
+    // a small leaf's fit, extrapolated to the big one's edge midpoint, would be too noisy to tell.
+    NodeId other = forest.locate(n.patch, s_out, t_out);
+    if (forest.role(other) == Role::preview) other = forest.parent(other);
+    while (forest.depth(other) > n.depth) other = forest.parent(other);
+    if (other == id) continue;
+    const BoundaryFit own = boundary_fit(forest, st, id, s, t, photon_now);
+    const BoundaryFit nb = boundary_fit(forest, st, other, s, t, photon_now);
+    if (!(nb.scale > 0)) continue;
+    for (int ch = 0; ch < kChannels; ++ch) {
+      double v_nb = nb.variance[ch];
+      if (nb.hits < kFewHits)
+        v_nb = std::max(v_nb, nb.scale * own.hit_weight * std::max(own.value[ch], 0.0) * (1 + nb.spread));
+      if (std::abs(own.value[ch] - nb.value[ch]) > k * std::sqrt(own.variance[ch] + v_nb)) return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 bool has_linear_elements(const std::string& method) {
@@ -331,8 +430,9 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
     case Measure::multichannel:
       return multichannel_differs(statistics, first, stage.threshold);
     case Measure::variance:
-      return criterion.linear ? linear_differs(forest, statistics, id, first, photon_now)
-                              : variance_differs(forest, statistics, first, criterion.k, photon_now);
+      if (criterion.linear) return linear_differs(forest, statistics, id, first, photon_now);
+      return variance_differs(forest, statistics, first, criterion.k, photon_now) ||
+             (criterion.neighbour_k > 0 && neighbour_differs(forest, statistics, id, criterion.neighbour_k, photon_now));
   }
   return false;
 }

@@ -16,6 +16,7 @@
 #include "hmcrad/errors.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/statistics.hpp"
+#include "hmcrad/tally.hpp"
 #include "forest_fixture.hpp"
 
 namespace hmcrad {
@@ -263,6 +264,142 @@ TEST(Edges, EmptyChannelIsNoEvidence) {
   const Stage stage{300, 0.33};
   EXPECT_FALSE(differs(f, f.root(0), make_criterion(Measure::multichannel, {stage}), stage, 1600));
   EXPECT_FALSE(differs(f, f.root(0), make_criterion(Measure::variance, {stage}), stage, 1600));
+}
+
+// ---- edges between leaves (the neighbour test) --------------------------------------------------
+
+Criterion default_variance() { return parse_criterion("variance+multistage", RunSettings{}); }
+
+// One patch pre-split to 4 x 4 current cells (depth 2, previews at 3), lit with density d(s, t) <=
+// peak per unit area (white hits, a hit for q = 0.8 of the photons), tallied through TallySink (so the
+// moments are the tracer's), in epochs of 20,000 photons with a decision and its splits after each, as
+// the run loop does. Returns the tree.
+template <class D>
+Tree refine_grid(D d, double peak, const Criterion& criterion, std::uint64_t photons, std::uint64_t seed) {
+  Tree tree(Forest::adaptive(1, 9, 2));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  constexpr std::uint64_t kEpoch = 20000;
+  for (std::uint64_t photon = 0; photon < photons;) {
+    EpochTally tally;
+    tally.reset(tree.f.size());
+    TallySink sink(tree.f, tally);
+    for (std::uint64_t k = 0; k < kEpoch; ++k, ++photon) {
+      if (u(rng) >= 0.8) continue;
+      for (;;) {
+        const double s = u(rng), t = u(rng);
+        if (u(rng) * peak <= d(s, t)) {
+          sink.record(Hit{0, s, t, Rgb(1, 1, 1)});
+          break;
+        }
+      }
+    }
+    tree.st.add(tree.f, tally);
+    RefineReport report;
+    for (NodeId id : decide(tree, criterion, photon, kNoLimit, report)) tree.split(id, photon);
+  }
+  return tree;
+}
+
+int leaf_depth(const Tree& tree, double s, double t) {
+  NodeId id = tree.f.locate(0, s, t);
+  if (tree.f.role(id) == Role::preview) id = tree.f.parent(id);
+  return tree.f.depth(id);
+}
+
+// A step in the light exactly on the boundary between the grid's second and third columns (s = 0.5,
+// 4x brighter beyond): every cell is uniform inside, so its previews show nothing and the variance test
+// leaves the cells beside it at depth 2 (it splits a uniform cell at a stage with ~1% chance, below).
+// Their own fits differ at the shared edge by far more than sqrt(2) k: at the first stage (300 hits,
+// ~120 on the dark side's cell) the dark cell's fit has a relative standard deviation ~sqrt(4 / 120)
+// at its edge midpoint (the slope's share makes it 4 times the mean's variance), so the jump of 3 times
+// its value is ~16 of them. So each leaf beside the step splits when it is first due, and its children
+// beside the step again once they reach 300 hits: at 3 x 10^6 photons a dark-side cell of depth d
+// receives 3e6 x 0.8 x (1 / 2.5) x 4^-d hits over the whole run, 938 at depth 5 and 234 at depth 6 (a
+// bright-side cell four times that), so every leaf along the step reaches depth 5 at least (they reach
+// 6 on the dark side, 7 on the bright). Cells a column or more away from the step refine exactly as
+// without the neighbour test (the same photons: the in-node test's own false splits, ~1% a test, happen
+// in both): each compares with its neighbour's ancestor of its own size, lit alike.
+TEST(Neighbours, StepOnALeafBoundarySplitsBesideIt) {
+  const auto step = [](double s, double) { return s < 0.5 ? 1.0 : 4.0; };
+  const Criterion with = default_variance();
+  ASSERT_GT(with.neighbour_k, with.k);
+  Criterion without = with;
+  without.neighbour_k = 0;
+  const std::uint64_t photons = 3000000;
+  const Tree a = refine_grid(step, 4.0, with, photons, 11);
+  const Tree b = refine_grid(step, 4.0, without, photons, 11);
+  int beside_with = 9, beside_without = 0, far = 0, far_changed = 0;
+  for (int j = 0; j < 64; ++j) {
+    const double t = (j + 0.5) / 64;
+    for (double s : {0.5 - 1e-6, 0.5 + 1e-6}) {
+      beside_with = std::min(beside_with, leaf_depth(a, s, t));
+      beside_without = std::max(beside_without, leaf_depth(b, s, t));
+    }
+    for (double s : {0.05, 0.2, 0.8, 0.95}) {
+      ++far;
+      far_changed += leaf_depth(a, s, t) != leaf_depth(b, s, t);
+    }
+  }
+  EXPECT_GE(beside_with, 5) << "every leaf beside the step split to depth 5 or more";
+  EXPECT_LE(beside_without, 3) << "without the neighbour test the cells beside the step stay coarse";
+  EXPECT_EQ(far_changed, 0) << "of " << far << " points a column or more away from the step";
+}
+
+// Linear light (density 1 + 0.8 (s - 0.5) + 0.4 (t - 0.5)): a linear fit is unbiased on it, so two
+// neighbours' fits agree at their edge within their noise, and the neighbour test adds no splits that
+// the variance test (which follows the slope as hits grow) does not make. Same photons, same seed,
+// with and without it: at most 2 of the final leaves' 16 starting cells refined differently (a false
+// neighbour split has probability ~1e-5 a comparison at sqrt(2) k = 4.5 normal deviations).
+TEST(Neighbours, LinearLightSplitsAsWithoutThem) {
+  const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
+  const Criterion with = default_variance();
+  Criterion without = with;
+  without.neighbour_k = 0;
+  const std::uint64_t photons = 3000000;
+  int differ = 0;
+  for (std::uint64_t seed : {21, 22, 23}) {
+    const Tree a = refine_grid(ramp, 1.6, with, photons, seed);
+    const Tree b = refine_grid(ramp, 1.6, without, photons, seed);
+    differ += a.f.size() != b.f.size();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) differ += leaf_depth(a, (i + 0.5) / 4, (j + 0.5) / 4) != leaf_depth(b, (i + 0.5) / 4, (j + 0.5) / 4);
+  }
+  EXPECT_LE(differ, 2);
+}
+
+// Uniform light, the neighbour test alone (the in-node test switched off with k = 1e9): 1000 patches of
+// 2 x 2 current cells, each cell with 300 / 1200 / 4800 hits since its start; every cell has two
+// neighbours on its patch, so by Chebyshev (the difference of the two fits, per channel: the channels
+// are one event here) a cell splits with probability <= 2 / neighbour_k^2 = 2 c / 2 = c.
+TEST(UniformLight, NeighbourFalseSplitsStayBelowTheChebyshevBound) {
+  constexpr double kNodeChance = 0.2;  // a photon lands in the patch
+  std::printf("neighbour test, confidence 0.10: rate vs bound 2 / neighbour_k^2\n");
+  for (std::uint64_t hits : {300, 1200, 4800}) {
+    const int patches = 1000;
+    Tree f(Forest::adaptive(patches, 4, 1));
+    const auto photons = std::uint64_t(4 * double(hits) / kNodeChance);
+    std::mt19937_64 rng(hits + 5);
+    std::binomial_distribution<std::uint64_t> landed(photons, kNodeChance);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    EpochTally tally;
+    tally.reset(f.f.size());
+    TallySink sink(f.f, tally);
+    for (int p = 0; p < patches; ++p)
+      for (std::uint64_t h = landed(rng); h > 0; --h) sink.record(Hit{p, u(rng), u(rng), Rgb(1.0, 0.6, 0.3) * (0.5 + u(rng))});
+    f.st.add(f.f, tally);
+    Criterion c = default_variance();
+    c.k = 1e9;
+    c.stages = {{1, 1.0}};
+    RefineReport report;
+    const auto splits = decide(f, c, photons, kNoLimit, report);
+    EXPECT_EQ(report.tests, std::uint64_t(4 * patches));
+    const double rate = double(splits.size()) / double(4 * patches);
+    const double bound = 2.0 / (c.neighbour_k * c.neighbour_k);
+    record("neighbour_c10_" + std::to_string(hits) + "_rate", rate);
+    record("neighbour_c10_" + std::to_string(hits) + "_bound", bound);
+    EXPECT_LE(rate, bound) << hits << " hits";
+  }
 }
 
 // ---- when nodes are due -------------------------------------------------------------------------

@@ -5,6 +5,8 @@
 //  multichannel  the same test on the received weight of each channel R, G, B; any channel splits.
 //  variance      a child differs when its estimate is more than k standard errors from the node's,
 //                standard errors from per-channel sums of squared weights, k = 1/sqrt(confidence).
+//                Also (without +linear) where the node's own linear fit and an edge neighbour's differ
+//                at their shared edge by more than sqrt(2) k (an edge on or near the leaves' boundary).
 //  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
 //  +linear       (with variance) linear elements: a leaf carries the linear fit of its moments where the
 //                predicted gain exceeds the noise (raise_order), and a node splits when its previews
@@ -28,6 +30,9 @@ struct Criterion {
   double k = 0;               // variance: standard errors that make a child differ
   bool retest = true;         // after the last stage, test again at each multiple of its hits
   bool linear = false;        // +linear: test previews against the node's linear fit
+  double neighbour_k = 0;     // variance: also split where the node's own linear fit and an edge
+                              // neighbour's differ at their shared edge by more than this many
+                              // standard deviations (0 = no neighbour test)
 };
 
 // Whether a method name (as stored in a result) asks for linear elements ("+linear").
