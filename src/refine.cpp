@@ -100,7 +100,7 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   criterion.k = 1.0 / std::sqrt(settings.confidence);
   // Stricter than the test inside the node: four edges and three channels are compared at each stage,
   // and neighbours of unequal size carry unequal curvature bias at their shared edge (docs/criteria.md,
-  // "Edges between leaves": k gave scene2 20% more leaves for no gain, sqrt(2) k 1%).
+  // "Edges between leaves": measured, k gave scene2 20% more leaves for no gain).
   if (criterion.measure == Measure::variance && !criterion.linear) criterion.neighbour_k = std::sqrt(2.0) * criterion.k;
   criterion.retest = settings.retest_after_last_stage;
   return criterion;
