@@ -7,6 +7,8 @@
 #   3. the office scene (scripts/make-office.py), same photons as the boxes: 2 ranks vs 1; exchange share
 #   4. start-up: a 1-photon run of open-floor outside mpirun
 #   5. the raw exchange cost (bench_reduce) and the tracer against bare Embree (bench_throughput)
+# and, beside each scene's pair, the machine's own ceiling for it: two independent 1-rank jobs at once
+# against one alone.
 # Usage: scripts/bench-scaling.sh [repeats=3] [scene1 photons=1e7] [boxes photons=3e6]
 # On a machine others are using, give the benchmark the cores: as root,
 #   echo 0 > /proc/sys/kernel/sched_autogroup_enabled; nice -n -20 scripts/bench-scaling.sh
@@ -85,12 +87,38 @@ for label, fs in ((f"{b[0]}x{b[1]}", fb),):
 PY
 }
 
+
+# ceiling NAME SCENE PHOTONS: the speed-up the machine itself allows for two ranks of this scene. One
+# 1-rank job alone, then two independent 1-rank jobs started together (the same settings, nothing
+# shared), alternated `repeats` times: 2 x alone / (the later of the two) is what two cores give two
+# such processes, memory bandwidth and shared caches included, without any of hmcrad's exchange.
+ceiling() {
+  local name=$1 scene=$2 n=$3
+  echo "== $name: the machine's ceiling, two independent 1-rank jobs at once vs one alone $(load)"
+  for rep in $(seq "$repeats"); do
+    local t0 t1 t2
+    t0=$(date +%s.%N)
+    $bin run "$scene" --photons "$n" --threads 1 --out "$work/$name-alone.h5" --force -q >/dev/null
+    t1=$(date +%s.%N)
+    $bin run "$scene" --photons "$n" --threads 1 --out "$work/$name-both-a.h5" --force -q >/dev/null &
+    $bin run "$scene" --photons "$n" --threads 1 --out "$work/$name-both-b.h5" --force -q >/dev/null
+    wait
+    t2=$(date +%s.%N)
+    awk -v a="$t0" -v b="$t1" -v c="$t2" 'BEGIN {printf "%.3f %.3f\n", b - a, c - b}'
+  done | awk '{printf "%.4f %.2f %.2f\n", 2 * $1 / $2, $1, $2}' | sort -n |
+    awk '{r[NR] = $1; line = line sprintf("%s%.2f (%.2f / %.2f s)", NR > 1 ? ", " : "", $1, $2, $3)}
+      END {printf "ceiling: median %.2fx (sorted pairs: %s; alone / both)\n", r[int((NR + 1) / 2)], line}'
+}
+
 pair scene1 config/scene1.toml "$photons" "1 1" "2 1"
+ceiling scene1 config/scene1.toml "$photons"
 pair scene1-threads config/scene1.toml "$photons" "1 1" "1 2"
 $py scripts/make-boxes-scene.py "$work/boxes.toml"
 pair boxes "$work/boxes.toml" "$box_photons" "1 1" "2 1"
+ceiling boxes "$work/boxes.toml" "$box_photons"
 $py scripts/make-office.py "$work" >/dev/null
 pair office "$work/office.toml" "$box_photons" "1 1" "2 1"
+ceiling office "$work/office.toml" "$box_photons"
 
 echo "== start-up: hmcrad run config/open-floor.toml --photons 1, outside mpirun, 11 runs $(load)"
 for k in $(seq 11); do
