@@ -65,8 +65,8 @@ Estimator parse_estimator(const std::string& name) {
 std::string estimator_description(Estimator estimator) {
   if (estimator == Estimator::leaves) return "leaves: each leaf's own fit";
   return "levels: Lepski's choice (kappa " + std::to_string(int(kLepskiKappa)) + ") among the chain's fits of degree " +
-         std::to_string(kLevelFitDegree) +
-         " from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
+         std::to_string(kLevelFitDegree) + " to " + std::to_string(kLevelFitMaxDegree) +
+         " (each node's by Mallows' C_p) from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
          " hits checked by their Poisson variance under the candidate; negative values raised to 0; interpolated "
          "display moved to the leaf's own linear fit where they differ by more than " + std::to_string(int(kEdgeZFrom)) +
          " standard deviations (fully from " + std::to_string(int(kEdgeZTo)) + "), blended back within " +
@@ -106,25 +106,25 @@ LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statist
   return out;
 }
 
-LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t) {
+LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t, bool gradient) {
   LevelEstimate out;
-  out.value = poly.value(s, t);
-  out.variance = poly.variance(s, t);
+  poly.estimate(s, t, out.value, out.variance);
   out.fit.mean = out.value;
-  poly.gradient(s, t, out.fit.ds, out.fit.dt);
+  if (gradient) poly.gradient(s, t, out.fit.ds, out.fit.dt);
   out.fit.linear = true;
   out.usable = true;
   return out;
 }
 
 LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                         std::uint64_t photons, double watts_per_weight, int degree) {
+                         std::uint64_t photons, double watts_per_weight, int degree, int max_degree) {
   LevelFitTable table;
   if (degree < 2) return table;
   table.index.assign(forest.size(), -1);
   for (NodeId id = 0; id < NodeId(forest.size()); ++id) {
     if (forest.role(id) == Role::preview || forest.first_child(id) == kNoNode) continue;
-    PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
+    PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree,
+                                       std::max(degree, max_degree));
     if (!fit.usable) continue;
     table.index[id] = std::int32_t(table.fits.size());
     table.fits.push_back(fit);
@@ -132,9 +132,9 @@ LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics,
   return table;
 }
 
-LevelEstimate LevelFits::at(NodeId id, double s, double t) const {
+LevelEstimate LevelFits::at(NodeId id, double s, double t, bool gradient) const {
   const PolynomialFit* poly = fits ? fits->find(id) : nullptr;
-  if (poly) return level_estimate(*poly, s, t);
+  if (poly) return level_estimate(*poly, s, t, gradient);
   return level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
 }
 
@@ -145,7 +145,7 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
   for (NodeId id = leaf; id != kNoNode; id = forest.parent(id)) chain.push_back(id);
   std::vector<LevelEstimate> level;
   level.reserve(chain.size());
-  for (NodeId id : chain) level.push_back(fits.at(id, s, t));
+  for (NodeId id : chain) level.push_back(fits.at(id, s, t, false));  // the chosen one's gradient below
   // Level k's variance under the hypothesis that candidate j is the light: its own where usable, else
   // what its hits would give if f_j were right (with j's mean weight a hit), never below its own.
   const auto variance_under = [&](std::size_t k, std::size_t j, int ch) {
@@ -158,9 +158,14 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
   // within kappa of that level's standard deviation (a nested pair: var(f_j - f_k) <= v_k, so kappa
   // bounds the false-alarm rate). Only usable levels are candidates; the leaf is the start whatever
   // its hits, so a level no usable one agrees with (a dark leaf under a bright parent) keeps its own.
+  // A level noisier at the point than the level chosen so far (a high-degree fit on a node whose
+  // functionals barely determine it) is no candidate: Lepski's family goes from noisy to precise, and
+  // such a level would only add false alarms (it is still compared against, by its own variance).
+  const auto total = [](const Rgb& v) { return v[0] + v[1] + v[2]; };
   std::size_t chosen = 0;
   for (std::size_t j = 1; j < level.size(); ++j) {
     if (!level[j].usable) continue;
+    if (level[chosen].usable && total(level[j].variance) > total(level[chosen].variance)) continue;
     bool agrees = true;
     for (std::size_t k = 0; k < j && agrees; ++k) {
       if (!level[k].usable && !(level[k].poisson > 0)) continue;
@@ -173,6 +178,9 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
     chosen = j;
   }
   if (chosen_depth) *chosen_depth = forest.depth(chain[chosen]);
+  if (fits.fits && fits.fits->find(chain[chosen])) {
+    fits.fits->find(chain[chosen])->gradient(s, t, level[chosen].fit.ds, level[chosen].fit.dt);
+  }
   return level[chosen];
 }
 
@@ -193,7 +201,8 @@ Solution::Solution(RunFile file, Estimator estimator)
   const double wpw = file_.meta.watts_per_weight;
   // Only the leaves' values and slopes are kept: the fits serve this loop alone.
   const LevelFitTable level_fits = estimator_ == Estimator::levels
-                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree)
+                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree,
+                                                    kLevelFitMaxDegree)
                                        : LevelFitTable{};
   const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits};
   for (NodeId id : f.current_nodes()) {

@@ -413,7 +413,7 @@ struct Chosen {
 };
 template <class D>
 std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t photons, std::uint64_t seed,
-                                   int degree = 1) {
+                                   int degree = 1, int max_degree = -1) {
   const Scene scene = unit_floor();
   Tree tree(Forest::uniform(1, depth));
   EpochTally tally;
@@ -421,7 +421,7 @@ std::vector<Chosen> choose_on_grid(D d, double peak, int depth, std::uint64_t ph
   std::mt19937_64 rng(seed);
   shoot_density(d, peak, tree.f, tally, photons, rng);
   tree.st.add(tree.f, tally);
-  const LevelFitTable fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, degree);
+  const LevelFitTable fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, degree, max_degree);
   const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, &fits};
   std::vector<Chosen> out;
   for (NodeId id : tree.f.current_nodes()) {
@@ -459,6 +459,47 @@ TEST(LevelEstimator, FlatLightIsUnbiasedAndCoarse) {
     EXPECT_GE(coarse, 0.9 * n) << "seed " << seed;
     EXPECT_LT(std::abs(err / n), 4 * sd / n) << "seed " << seed;
     EXPECT_LT(std::sqrt(z2 / n), 1.5) << "seed " << seed;
+  }
+}
+
+// Smooth light: a lamp's falloff, d = 1 / (1 + r^2 / 0.5)^2 about the centre (1 to 1/4 at the corners,
+// analytic, as open-floor's floor), on 1024 leaves at 4 x 10^6 photons (~3,100 hits a leaf, 1.8% noise).
+// A cubic over the whole square is biased by more than its noise (the cubic levels' RMS error is ~0.87%
+// on these seeds, nearly all bias, at z-score RMS ~2.2); with the degree chosen per node by C_p (up to
+// kLevelFitMaxDegree) the root's or a quadrant's fit is unbiased within its noise, and most leaves take
+// it. Per seed: the RMS relative error over the leaves is below 0.8 of the cubic levels' on the same
+// tallies (measured 0.49-0.65 of it); the mean error is within 4 of the chosen estimates' mean standard
+// deviation; and the z-scores' RMS is below 2. Nearly all leaves share a few fits, so that RMS is one
+// draw of sqrt(chi^2 / k) with k ~ 10-50 (the fits' terms): its 99.9% point at k = 10 is 1.72, and the
+// stated variance pools the w^2 density over the node, ~30% off at the light's centre and corners.
+TEST(LevelEstimator, SmoothLightPoolsAtHighDegreeUnbiased) {
+  const auto lamp = [](double s, double t) {
+    const double r2 = (s - 0.5) * (s - 0.5) + (t - 0.5) * (t - 0.5);
+    return 1 / ((1 + r2 / 0.5) * (1 + r2 / 0.5));
+  };
+  double mean = 0;  // of d over the square: a 400 x 400 midpoint sum (error ~1e-6)
+  for (int i = 0; i < 400; ++i)
+    for (int j = 0; j < 400; ++j) mean += lamp((i + 0.5) / 400, (j + 0.5) / 400) / (400.0 * 400.0);
+  for (std::uint64_t seed : {61, 62, 63}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    double rms[2] = {};
+    for (int high : {0, 1}) {
+      const std::vector<Chosen> chosen =
+          choose_on_grid(lamp, 1.0, 5, 4000000, seed, kLevelFitDegree, high ? kLevelFitMaxDegree : -1);
+      double err = 0, sd = 0, z2 = 0;
+      for (const Chosen& c : chosen) {
+        const double truth = 0.8 * lamp(c.s, c.t) / mean;
+        const double e = c.estimate.value[0] - truth, v = c.estimate.variance[0];
+        ASSERT_GT(v, 0);
+        err += e, sd += std::sqrt(v), z2 += e * e / v, rms[high] += e * e / (truth * truth);
+      }
+      const double n = double(chosen.size());
+      rms[high] = std::sqrt(rms[high] / n);
+      if (!high) continue;
+      EXPECT_LT(std::abs(err / n), 4 * sd / n);
+      EXPECT_LT(std::sqrt(z2 / n), 2.0);
+    }
+    EXPECT_LT(rms[1], 0.8 * rms[0]);
   }
 }
 
@@ -658,61 +699,107 @@ TEST(EdgeRule, FlatLightIsLeftAlone) {
 // of the structure of the epoch receives n a_d mean_d(E) as W and n a_d mean_d(E phi_k) as m_k (n photons,
 // a_d its area fraction: watts_per_weight 1, patch area 1, so node_irradiance is mean_d(E)). The root's and
 // the ancestors' tallies come from NodeStatistics::add (children mapped into each ancestor's basis), the
-// splits between epochs make residuals of different photon spans at every level.
+// splits between epochs make residuals of different photon spans at every level. Each node counts 10^4
+// hits an epoch, so the hits never limit a fit's degree (kMinRaisedFitHits); its w^2 sum is n a_d x
+// w2_scale (the fits' stated variance, and C_p's scale, alone depend on it).
 template <class E>
-void noiseless_epoch(Tree& tree, E e, std::uint64_t photons) {
-  const auto [x, wq] = std::pair{std::array<double, 4>{-0.8611363115940526, -0.3399810435848563,
-                                                       0.3399810435848563, 0.8611363115940526},
-                                 std::array<double, 4>{0.3478548451374538, 0.6521451548625461,
-                                                       0.6521451548625461, 0.3478548451374538}};
+void noiseless_epoch(Tree& tree, E e, std::uint64_t photons, double w2_scale = 1) {
+  // Gauss-Legendre 5 x 5: exact to degree 9 in each of a, b (a degree-7 E times a - 1/2).
+  constexpr std::array<double, 5> x{-0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056831,
+                                    0.9061798459386640};
+  constexpr std::array<double, 5> wq{0.2369268850561891, 0.4786286704993665, 0.5688888888888889,
+                                     0.4786286704993665, 0.2369268850561891};
   for (NodeId id = 0; id < NodeId(tree.f.size()); ++id) {
     if (tree.f.has_children(id)) continue;
     const Node n = tree.f.node(id);
-    double mean = 0, m1 = 0, m2 = 0;  // Gauss-Legendre 4 x 4: exact to degree 7 in each of a, b
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
+    double mean = 0, m1 = 0, m2 = 0;
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 5; ++j) {
         const double a = 0.5 * (x[i] + 1), b = 0.5 * (x[j] + 1), w = 0.25 * wq[i] * wq[j];
         double s, t;
         n.patch_point(a, b, s, t);
         mean += w * e(s, t), m1 += w * e(s, t) * (a - 0.5), m2 += w * e(s, t) * (b - 0.5);
       }
     const double k = double(photons) * n.area_fraction();
-    tree.st.add(tree.f, id, 1000, Rgb(1, 1, 1) * (k * mean), Rgb(1, 1, 1) * k, Rgb(1, 1, 1) * (k * m1),
+    tree.st.add(tree.f, id, 10000, Rgb(1, 1, 1) * (k * mean), Rgb(1, 1, 1) * (k * w2_scale), Rgb(1, 1, 1) * (k * m1),
                 Rgb(1, 1, 1) * (k * m2));
   }
 }
 
-// Exact on a polynomial of its degree: a cubic's fit on the root and on a depth-1 node, and a quadratic's
-// fit of degree 2, reproduce the irradiance at every point of the node to 1e-9 (rounding only), although
-// no single node's moments determine a cubic.
+// A polynomial in (s, t) with every term of total degree <= `degree` present (fixed, unremarkable
+// coefficients), positive over the unit square.
+double full_polynomial(int degree, double s, double t) {
+  double e = 4;
+  for (int p = 0; p <= degree; ++p)
+    for (int r = 0; p + r <= degree; ++r)
+      if (p + r > 0) e += 0.4 * std::sin(1.0 + 3 * p + 7 * r) * std::pow(s, p) * std::pow(t, r);
+  return e;
+}
+
+// Three epochs of an adaptive forest with splits between them, so residuals of different photon spans
+// come from every level, the root's and `child`'s (a depth-1 node) alike.
+// w2_scale scales the tallied w^2 sums (the fits' stated variance) and nothing else.
+Tree noiseless_forest(double (*e)(int, double, double), int degree, NodeId& child, double w2_scale = 1) {
+  Tree tree(Forest::adaptive(1, 6));
+  const auto field = [&](double s, double t) { return e(degree, s, t); };
+  noiseless_epoch(tree, field, 1000000, w2_scale);
+  tree.split(tree.root(0), 1000000);
+  noiseless_epoch(tree, field, 2000000, w2_scale);
+  child = tree.first_child(tree.root(0)) + 2;
+  for (int c = 0; c < 4; ++c) tree.split(tree.first_child(tree.root(0)) + c, 3000000);
+  for (int c = 0; c < 4; ++c) tree.split(tree.first_child(child) + c, 3000000);
+  noiseless_epoch(tree, field, 3000000, w2_scale);
+  return tree;
+}
+
+// Exact on a polynomial of its degree: the fits of degree 2, 3, 5 and 7 on the root and on a depth-1 node
+// reproduce the irradiance at every point of the node to 1e-9 (rounding only),
+// although no single node's moments determine more than a linear function. It fails if the residuals do
+// not subtract the children's mapped moments, or if a degree's basis or cell integrals are wrong.
 TEST(PolynomialFit, ExactOnItsDegreeFromNoiselessTallies) {
   const Scene scene = unit_floor();
-  const auto cubic = [](double s, double t) {
-    return 2 + 0.7 * s - 0.4 * t + 1.1 * s * s - 0.8 * s * t + 0.3 * t * t + 0.9 * s * s * s - 0.6 * s * s * t +
-           0.5 * s * t * t - 0.7 * t * t * t;
-  };
-  const auto quadratic = [](double s, double t) { return 1 + 0.5 * s - 0.9 * t + 0.8 * s * s - 0.3 * s * t + 0.6 * t * t; };
-  for (int degree : {2, 3}) {
+  for (int degree : {2, 3, 5, 7}) {
     SCOPED_TRACE("degree " + std::to_string(degree));
-    const auto e = [&](double s, double t) { return degree == 3 ? cubic(s, t) : quadratic(s, t); };
-    Tree tree(Forest::adaptive(1, 6));
-    noiseless_epoch(tree, e, 1000000);
-    tree.split(tree.root(0), 1000000);
-    noiseless_epoch(tree, e, 2000000);
-    const NodeId child = tree.first_child(tree.root(0)) + 2;
-    tree.split(child, 3000000);
-    tree.split(tree.first_child(child) + 1, 3000000);
-    noiseless_epoch(tree, e, 3000000);
+    NodeId child;
+    Tree tree = noiseless_forest(full_polynomial, degree, child);
     for (NodeId id : {tree.root(0), child}) {
       const PolynomialFit fit = fit_polynomial(tree.f, tree.st, id, scene, 6000000, 1.0, degree);
       ASSERT_TRUE(fit.usable) << "node " << id;
+      ASSERT_EQ(fit.degree, degree);
       const Node n = tree.f.node(id);
       for (double a : {0.0, 0.13, 0.5, 0.77, 1.0})
         for (double b : {0.0, 0.31, 0.62, 1.0}) {
           double s, t;
           n.patch_point(a, b, s, t);
-          EXPECT_NEAR(fit.value(s, t)[1], e(s, t), 1e-9 * e(s, t)) << "node " << id << " at " << s << ", " << t;
+          const double e = full_polynomial(degree, s, t);
+          EXPECT_NEAR(fit.value(s, t)[1], e, 1e-9 * e) << "node " << id << " at " << s << ", " << t;
         }
+    }
+  }
+}
+
+// C_p on noiseless tallies whose stated variance is 1e-10 of a photon count's (w^2 sums scaled down):
+// the terms a polynomial lacks add only rounding to the fit's length (~1e-8 of it, squared ~1e-16, far
+// below kDegreePenalty of that variance), the terms it has (its degree-7 Legendre components are ~1e-4
+// of its mean) add ~1e10 times more, so the fit chosen between degrees 3 and 7 has the polynomial's own
+// degree, and is exact, on the root and on a depth-1 node. At a photon count's variance those smallest
+// components are below the noise and are left out (the same tallies choose a lower degree).
+TEST(PolynomialFit, ChoosesTheDegreeOfNoiselessLight) {
+  const Scene scene = unit_floor();
+  for (int degree : {3, 4, 5, 6, 7}) {
+    SCOPED_TRACE("degree " + std::to_string(degree));
+    NodeId child;
+    Tree tree = noiseless_forest(full_polynomial, degree, child, 1e-10);
+    const PolynomialFit root = fit_polynomial(tree.f, tree.st, tree.root(0), scene, 6000000, 1.0, 3, 7);
+    ASSERT_TRUE(root.usable);
+    EXPECT_EQ(root.degree, degree);
+    EXPECT_NEAR(root.value(0.3, 0.8)[0], full_polynomial(degree, 0.3, 0.8), 1e-9 * full_polynomial(degree, 0.3, 0.8));
+    const PolynomialFit inner = fit_polynomial(tree.f, tree.st, child, scene, 6000000, 1.0, 3, 7);
+    ASSERT_TRUE(inner.usable);
+    EXPECT_EQ(inner.degree, degree);
+    if (degree > 4) {
+      Tree noisy = noiseless_forest(full_polynomial, degree, child);
+      EXPECT_LT(fit_polynomial(noisy.f, noisy.st, noisy.root(0), scene, 6000000, 1.0, 3, 7).degree, degree);
     }
   }
 }

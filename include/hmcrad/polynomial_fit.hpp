@@ -1,15 +1,21 @@
 #pragma once
-// A node's irradiance as a polynomial of degree <= 3 over its cell, fitted to the moments its subtree
-// holds (docs/criteria.md, "Higher-order fits from the subtree"). No new tallies: every node d of the
-// subtree holds W, m1 and m2 (statistics.hpp) of the photons that hit it since its start; minus what its
+// A node's irradiance as a polynomial over its cell, fitted to the moments its subtree holds
+// (docs/criteria.md, "Higher-order fits from the subtree"). No new tallies: every node d of the subtree
+// holds W, m1 and m2 (statistics.hpp) of the photons that hit it since its start; minus what its
 // children hold (mapped into d's basis, child_basis_map) that is the photons of [start_d, start of the
 // children) over d's cell: three linear functionals of the irradiance over d, from photons no other
 // node's residual counts. A weighted least-squares fit of a polynomial to all of them is unbiased
 // wherever the irradiance is such a polynomial, and uses every photon the node's area received.
 //
+// The degree is fixed, or chosen per node within a range by Mallows' C_p (an unbiased estimate of the
+// fit's risk from its known variances): each block of terms of the next degree is kept where the
+// squared length it adds to the fit, in the fit's own standard deviations, exceeds kDegreePenalty a
+// term.
+//
 // Square cells only: a triangle node gets no fit (usable false) and the caller keeps its linear one.
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "hmcrad/quadtree.hpp"
 #include "hmcrad/vec3.hpp"
@@ -19,37 +25,64 @@ namespace hmcrad {
 struct Scene;
 struct NodeStatistics;
 
-inline constexpr int kMaxFitDegree = 3;
-inline constexpr int kMaxFitTerms = (kMaxFitDegree + 1) * (kMaxFitDegree + 2) / 2;  // 10
+constexpr int fit_terms(int degree) { return (degree + 1) * (degree + 2) / 2; }
+inline constexpr int kMaxFitDegree = 9;
+inline constexpr int kMaxFitTerms = fit_terms(kMaxFitDegree);  // 55
 
-// E(s, t) = sum_i coef[i] u^p_i v^r_i, (u, v) the node's cell mapped to [-1, 1]^2, monomials p + r <=
-// degree in the order fit_terms lists them. The value's variance at a point is rho x phi^T cov phi: the
-// weights assume each residual's variance is proportional to its photons x area (the node's own w^2
-// density, rho, pooled over its cell), so the fit is a fixed linear combination of the tallies.
+// E(s, t) = sum_i coef[i] P_p_i(u) P_r_i(v), (u, v) the node's cell mapped to [-1, 1]^2, P_k the
+// Legendre polynomials (orthogonal over the cell, so the Gram matrices stay well conditioned at degree
+// 7), p + r <= degree in the order fit_term lists them. The value's variance at a point is
+// rho x |L^-1 phi|^2 (G = L L^T the weighted Gram matrix, so G^-1 = L^-T L^-1): the weights assume each
+// residual's variance is proportional to its photons x area (the node's own w^2 density, rho, pooled over
+// its cell), so the fit is a fixed linear combination of the tallies once its degree is chosen.
 struct PolynomialFit {
   int degree = -1;
   int terms = 0;
   bool usable = false;
-  std::array<Rgb, kMaxFitTerms> coef{};
-  std::array<double, kMaxFitTerms * kMaxFitTerms> cov{};
+  std::vector<Rgb> coef;                  // terms
+  std::vector<double> inverse_factor;     // L^-1, lower triangular, row by row: terms (terms + 1) / 2
   Rgb rho;
   double s0 = 0, t0 = 0, size = 1;
 
   Rgb value(double s, double t) const;
   Rgb variance(double s, double t) const;
+  // Both at once (one evaluation of the basis).
+  void estimate(double s, double t, Rgb& value, Rgb& variance) const;
   // dE/ds and dE/dt at (s, t), per unit patch s, t.
   void gradient(double s, double t, Rgb& ds, Rgb& dt) const;
 };
 
-// The exponents (p, r) of term i, for i < terms of `degree`.
+// The degrees (p, r) of term i: degree by degree, 1; u, v; u^2, uv, v^2; ...
 std::array<int, 2> fit_term(int i);
-constexpr int fit_terms(int degree) { return (degree + 1) * (degree + 2) / 2; }
 
-// The fit of `degree` for node `id` from its subtree's residual moments at `photons` photons. usable is
-// false for a triangle cell, a node with fewer than kMinFitHits x terms hits, or when the residuals do not
-// determine the polynomial (fewer than two functionals a term, or a Gram matrix too near singular).
+// C_p's price of a term, in the fit's variances: a block of terms of the next degree is kept where the
+// fit's squared length grows by more than this a term (2 is Mallows' unbiased risk; docs/criteria.md
+// gives the measurements that set it).
+inline constexpr double kDegreePenalty = 2.0;
+
+// The fit for node `id` from its subtree's residual moments at `photons` photons, of the degree in
+// [min_degree, max_degree] that C_p prefers (fixed where they are equal). usable is false for a triangle
+// cell, a node with fewer than kMinFitHits x terms hits at min_degree, or when the residuals do not
+// determine the polynomial of min_degree (fewer than two functionals a term, or a Gram matrix too near
+// singular); a higher degree is a candidate only where the same holds for it.
 inline constexpr std::uint64_t kMinFitHits = 8;
+// How deep below the node its subtree's residuals are taken: a node kFitDepth below contributes its own
+// tallies (all its photons since its start: three functionals of its cell, unbiased as any residual)
+// in place of its subtree's, so a fit costs at most ~4^kFitDepth functionals whatever the subtree's
+// size. Cells 1/32 of the node's side resolve a degree-9 polynomial; what finer cells add is noise
+// weighting, not information about the polynomial (docs/criteria.md gives the measurements).
+inline constexpr int kFitDepth = 4;
+// A degree above min_degree is a candidate only where the node has this many hits a term: below that a
+// fit's noise (~sqrt(terms / hits)) exceeds the bias a cubic leaves on light smooth enough for a higher
+// degree to help, and the fits' cost (a node's subtree walk at terms^2 a functional) stays on the few
+// nodes with most hits (docs/criteria.md, "Higher-order fits from the subtree").
+inline constexpr std::uint64_t kMinRaisedFitHits = 2000;
 PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
-                             const Scene& scene, std::uint64_t photons, double watts_per_weight, int degree);
+                             const Scene& scene, std::uint64_t photons, double watts_per_weight, int min_degree,
+                             int max_degree);
+inline PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
+                                    const Scene& scene, std::uint64_t photons, double watts_per_weight, int degree) {
+  return fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree, degree);
+}
 
 }  // namespace hmcrad

@@ -56,8 +56,8 @@ struct LevelEstimate {
 LevelEstimate level_estimate(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
                              double t);
-// A usable polynomial fit at (s, t).
-LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t);
+// A usable polynomial fit at (s, t); its gradient (fit.ds, fit.dt) only if asked.
+LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t, bool gradient = true);
 
 // Lepski's choice at (s, t) along the chain from the patch root to `leaf`: the coarsest usable level j
 // (or the leaf itself) with |f_j - f_k| <= kappa sqrt(v_k) for every finer level k (per channel, all
@@ -66,9 +66,11 @@ LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t);
 // hits where a coarse fit predicts many) keeps its zero. Returns the chosen level's estimate and its
 // depth.
 inline constexpr double kLepskiKappa = 3.0;
-// The degree of the levels' fits the display uses (measured against 2 and the linear fits alone:
-// docs/criteria.md, "Higher-order fits from the subtree").
+// The degrees of the levels' fits the display uses: each node's C_p choice between kLevelFitDegree (a
+// cubic: measured against 2 and the linear fits alone) and kLevelFitMaxDegree where its hits allow
+// (docs/criteria.md, "Higher-order fits from the subtree").
 inline constexpr int kLevelFitDegree = 3;
+inline constexpr int kLevelFitMaxDegree = 9;
 
 // The usable polynomial fits of a forest's nodes. Only nodes with a subtree can have one (a leaf's three
 // functionals never determine a polynomial), so they are stored apart with an index: a fit is ~1 kB and
@@ -80,10 +82,11 @@ struct LevelFitTable {
     return id < NodeId(index.size()) && index[id] >= 0 ? &fits[index[id]] : nullptr;
   }
 };
-// Every level's polynomial fit of `degree` from its subtree (polynomial_fit.hpp); degree < 2: none (the
-// linear fits alone). Previews get none: they are never a level of a leaf's chain.
+// Every level's polynomial fit from its subtree, of the degree in [degree, max_degree] C_p prefers
+// (polynomial_fit.hpp; max_degree < degree: `degree` alone); degree < 2: none (the linear fits alone).
+// Previews get none: they are never a level of a leaf's chain.
 LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                         std::uint64_t photons, double watts_per_weight, int degree);
+                         std::uint64_t photons, double watts_per_weight, int degree, int max_degree = -1);
 // The levels' estimators of one solution: a node's polynomial fit where usable, its linear fit otherwise.
 struct LevelFits {
   const Forest& forest;
@@ -92,7 +95,7 @@ struct LevelFits {
   std::uint64_t photons;
   double watts_per_weight;
   const LevelFitTable* fits = nullptr;  // null: linear fits only
-  LevelEstimate at(NodeId id, double s, double t) const;
+  LevelEstimate at(NodeId id, double s, double t, bool gradient = true) const;
 };
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth = nullptr,
                            double kappa = kLepskiKappa);
