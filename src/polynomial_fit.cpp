@@ -103,11 +103,11 @@ int cholesky(const double* g, int n, double* l) {
   return n;
 }
 
-// The residual functionals of node id's subtree, in id's basis: the weighted Gram matrix g (n x n, full)
-// and right-hand side b of n terms; returns how many functionals there are.
+// The residual functionals of node id's subtree, in id's basis: the weighted Gram matrix g (n x n, full),
+// right-hand side b of n terms and weighted sum of squares yy; returns how many functionals there are.
 int accumulate(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
                std::uint64_t photons, double watts_per_weight, const PolynomialFit& fit, int degree, double* g,
-               Rgb* b) {
+               Rgb* b, Rgb& yy) {
   const int n = fit_terms(degree);
   const double area = scene.patches[forest.node(id).patch].shape.area();
   int functionals = 0;
@@ -147,6 +147,7 @@ int accumulate(const Forest& forest, const NodeStatistics& statistics, NodeId id
                  (f == 2 ? av.moment[term[i][1]] : av.mean[term[i][1]]);
       const Rgb y = f == 0 ? w * k : m[f - 1] * (k * 12);
       const double weight = span * a / (f == 0 ? 1.0 : 12.0);
+      yy += y * y * weight;
       for (int i = 0; i < n; ++i) {
         const double wr = weight * row[i];
         b[i] += y * wr;
@@ -163,8 +164,10 @@ int accumulate(const Forest& forest, const NodeStatistics& statistics, NodeId id
 // The degree in [lo, hi] of least C_p risk: with z = L^-1 b (whitened: each z_i has variance rho under
 // the fit's own weights), the fit of m leading terms has sum_{i<m} z_i^2 as its squared length, and
 // -sum_{i<m} z_i^2 / rho + kDegreePenalty m estimates its risk up to a constant, summed over the
-// channels with light.
-int choose_degree(const double* l, int n, const Rgb* b, const Rgb& rho, int lo, int hi) {
+// channels with light. A degree above lo is a candidate only where it fits: its residual chi^2,
+// (yy - sum_{i<m} z_i^2) / rho, at most kMaxRaisedChi2 times its degrees of freedom.
+int choose_degree(const double* l, int n, const Rgb* b, const Rgb& yy, int functionals, const Rgb& rho, int lo,
+                  int hi) {
   Rgb z[kMaxFitTerms];
   for (int i = 0; i < n; ++i) {
     Rgb x = b[i];
@@ -173,10 +176,17 @@ int choose_degree(const double* l, int n, const Rgb* b, const Rgb& rho, int lo, 
   }
   int best = lo;
   double best_risk = 0, length = 0;
+  Rgb sq;
   for (int d = lo; d <= hi; ++d) {
-    for (int i = d > lo ? fit_terms(d - 1) : 0; i < fit_terms(d); ++i)
+    for (int i = d > lo ? fit_terms(d - 1) : 0; i < fit_terms(d); ++i) {
+      sq += z[i] * z[i];
       for (int ch = 0; ch < kChannels; ++ch)
         if (rho[ch] > 0) length += z[i][ch] * z[i][ch] / rho[ch] - kDegreePenalty;
+    }
+    double chi2 = 0, dof = 0;
+    for (int ch = 0; ch < kChannels; ++ch)
+      if (rho[ch] > 0) chi2 += (yy[ch] - sq[ch]) / rho[ch], dof += functionals - fit_terms(d);
+    if (d > lo && !(chi2 <= kMaxRaisedChi2 * dof)) continue;
     if (d == lo || -length < best_risk) best = d, best_risk = -length;
   }
   return best;
@@ -242,15 +252,15 @@ PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statist
   // Only the n x n used: zeroing the whole of a degree-9 matrix for every cubic cost more than its fit.
   double g[kMaxFitTerms * kMaxFitTerms], l[kMaxFitTerms * kMaxFitTerms];
   std::fill(g, g + n * n, 0.0), std::fill(l, l + n * n, 0.0);
-  Rgb b[kMaxFitTerms];
-  const int functionals = accumulate(forest, statistics, id, scene, photons, watts_per_weight, fit, top, g, b);
+  Rgb b[kMaxFitTerms], yy;
+  const int functionals = accumulate(forest, statistics, id, scene, photons, watts_per_weight, fit, top, g, b, yy);
   const int pivots = cholesky(g, n, l);
   while (top >= min_degree && (fit_terms(top) > pivots || functionals < 2 * fit_terms(top))) --top;
   if (top < min_degree) return fit;
   const double n_photons = double(photons - node.start_photon);
   const double area = scene.patches[node.patch].shape.area(), to_irradiance = watts_per_weight / area;
   fit.rho = statistics.weight_sq[id] * (to_irradiance * to_irradiance / (n_photons * node.area_fraction()));
-  fit.degree = choose_degree(l, n, b, fit.rho, min_degree, top);
+  fit.degree = choose_degree(l, n, b, yy, functionals, fit.rho, min_degree, top);
   const int m = fit.terms = fit_terms(fit.degree);
   // L_m^-1 (the leading block of L's inverse), column by column; coef = G_m^-1 b = L_m^-T (L_m^-1 b).
   double li[kMaxFitTerms * kMaxFitTerms];

@@ -158,14 +158,19 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
   // within kappa of that level's standard deviation (a nested pair: var(f_j - f_k) <= v_k, so kappa
   // bounds the false-alarm rate). Only usable levels are candidates; the leaf is the start whatever
   // its hits, so a level no usable one agrees with (a dark leaf under a bright parent) keeps its own.
-  // A level noisier at the point than the level chosen so far (a high-degree fit on a node whose
-  // functionals barely determine it) is no candidate: Lepski's family goes from noisy to precise, and
-  // such a level would only add false alarms (it is still compared against, by its own variance).
+  // A raised-degree level (above kLevelFitDegree) noisier at the point than the level chosen so far
+  // (a fit its node's functionals barely determine) is no candidate: Lepski's family goes from noisy
+  // to precise, and such a level would only add false alarms (it is still compared against, by its own
+  // variance). A noisy cubic keeps its say: skipping those too let coarser levels past scene1's caustic.
   const auto total = [](const Rgb& v) { return v[0] + v[1] + v[2]; };
+  const auto raised = [&](std::size_t j) {
+    const PolynomialFit* poly = fits.fits ? fits.fits->find(chain[j]) : nullptr;
+    return poly && poly->degree > kLevelFitDegree;
+  };
   std::size_t chosen = 0;
   for (std::size_t j = 1; j < level.size(); ++j) {
     if (!level[j].usable) continue;
-    if (level[chosen].usable && total(level[j].variance) > total(level[chosen].variance)) continue;
+    if (raised(j) && level[chosen].usable && total(level[j].variance) > total(level[chosen].variance)) continue;
     bool agrees = true;
     for (std::size_t k = 0; k < j && agrees; ++k) {
       if (!level[k].usable && !(level[k].poisson > 0)) continue;

@@ -778,18 +778,20 @@ TEST(PolynomialFit, ExactOnItsDegreeFromNoiselessTallies) {
   }
 }
 
-// C_p on noiseless tallies whose stated variance is 1e-10 of a photon count's (w^2 sums scaled down):
-// the terms a polynomial lacks add only rounding to the fit's length (~1e-8 of it, squared ~1e-16, far
-// below kDegreePenalty of that variance), the terms it has (its degree-7 Legendre components are ~1e-4
-// of its mean) add ~1e10 times more, so the fit chosen between degrees 3 and 7 has the polynomial's own
-// degree, and is exact, on the root and on a depth-1 node. At a photon count's variance those smallest
-// components are below the noise and are left out (the same tallies choose a lower degree).
+// C_p on noiseless tallies whose stated variance is 1e-8 of a photon count's (w^2 sums scaled down): the
+// terms a polynomial lacks add only rounding to the fit's length, far below kDegreePenalty of that
+// variance; the terms it has add far more, even the degree-7 Legendre components on the depth-1 node
+// (~1e-6 of its mean); and the exact fit's residual chi^2 is rounding, within kMaxRaisedChi2 of its
+// degrees of freedom. So the fit chosen between degrees 3 and 7 has the polynomial's own degree, and is
+// exact, on the root and on a depth-1 node (at 1e-6 the depth-1 node's highest terms already fall
+// below the penalty). At a photon count's variance those smallest components are below the noise and
+// are left out: the same tallies choose a lower degree.
 TEST(PolynomialFit, ChoosesTheDegreeOfNoiselessLight) {
   const Scene scene = unit_floor();
   for (int degree : {3, 4, 5, 6, 7}) {
     SCOPED_TRACE("degree " + std::to_string(degree));
     NodeId child;
-    Tree tree = noiseless_forest(full_polynomial, degree, child, 1e-10);
+    Tree tree = noiseless_forest(full_polynomial, degree, child, 1e-8);
     const PolynomialFit root = fit_polynomial(tree.f, tree.st, tree.root(0), scene, 6000000, 1.0, 3, 7);
     ASSERT_TRUE(root.usable);
     EXPECT_EQ(root.degree, degree);

@@ -56,9 +56,14 @@ struct PolynomialFit {
 std::array<int, 2> fit_term(int i);
 
 // C_p's price of a term, in the fit's variances: a block of terms of the next degree is kept where the
-// fit's squared length grows by more than this a term (2 is Mallows' unbiased risk; docs/criteria.md
-// gives the measurements that set it).
+// fit's squared length grows by more than this a term (2 is Mallows' unbiased risk; 4 and 8 measured no
+// better: docs/criteria.md).
 inline constexpr double kDegreePenalty = 2.0;
+// A degree above the lowest is a candidate only where it fits the residuals to within their noise: its
+// chi^2 (the weighted residual sum of squares over rho) at most this times its degrees of freedom (the
+// functionals less the terms). Smooth light's fits measure 0.97-1.09; a node holding a caustic's or a
+// shadow's edge misfits at every degree, and there a raised degree only bends towards the edge.
+inline constexpr double kMaxRaisedChi2 = 1.1;
 
 // The fit for node `id` from its subtree's residual moments at `photons` photons, of the degree in
 // [min_degree, max_degree] that C_p prefers (fixed where they are equal). usable is false for a triangle
@@ -72,11 +77,12 @@ inline constexpr std::uint64_t kMinFitHits = 8;
 // size. Cells 1/32 of the node's side resolve a degree-9 polynomial; what finer cells add is noise
 // weighting, not information about the polynomial (docs/criteria.md gives the measurements).
 inline constexpr int kFitDepth = 4;
-// A degree above min_degree is a candidate only where the node has this many hits a term: below that a
-// fit's noise (~sqrt(terms / hits)) exceeds the bias a cubic leaves on light smooth enough for a higher
-// degree to help, and the fits' cost (a node's subtree walk at terms^2 a functional) stays on the few
-// nodes with most hits (docs/criteria.md, "Higher-order fits from the subtree").
-inline constexpr std::uint64_t kMinRaisedFitHits = 2000;
+// A degree above min_degree is a candidate only where the node has this many hits a term (a fit's noise
+// ~sqrt(terms / hits) is then below 1.4%): smaller nodes' raised fits near scene1's caustic passed
+// Lepski's test while bending towards its edge (2000 measured worse there), and the fits' cost (a
+// node's subtree walk at terms^2 a functional) stays on the few nodes with most hits
+// (docs/criteria.md, "Higher-order fits from the subtree").
+inline constexpr std::uint64_t kMinRaisedFitHits = 5000;
 PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, int min_degree,
                              int max_degree);
