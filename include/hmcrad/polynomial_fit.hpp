@@ -69,17 +69,18 @@ inline constexpr double kMaxRaisedChi2 = 1.1;
 // [min_degree, max_degree] that C_p prefers (fixed where they are equal). usable is false for a triangle
 // cell, a node with fewer than kMinFitHits x terms hits at min_degree, or when the residuals do not
 // determine the polynomial of min_degree (fewer than two functionals a term, or a Gram matrix too near
-// singular); a higher degree is a candidate only where the same holds for it.
+// singular); a higher degree is a candidate only where the same holds for it, the node has
+// kMinRaisedFitHits hits a term, and its residual chi^2 is within kMaxRaisedChi2.
 inline constexpr std::uint64_t kMinFitHits = 8;
 // How deep below the node its subtree's residuals are taken: a node kFitDepth below contributes its own
 // tallies (all its photons since its start: three functionals of its cell, unbiased as any residual)
 // in place of its subtree's, so a fit costs at most ~4^kFitDepth functionals whatever the subtree's
-// size. Cells 1/32 of the node's side resolve a degree-9 polynomial; what finer cells add is noise
+// size. Cells 1/16 of the node's side resolve a degree-9 polynomial (768 functionals for 55 terms); what finer cells add is noise
 // weighting, not information about the polynomial (docs/criteria.md gives the measurements).
 inline constexpr int kFitDepth = 4;
 // A degree above min_degree is a candidate only where the node has this many hits a term (a fit's noise
 // ~sqrt(terms / hits) is then below 1.4%): smaller nodes' raised fits near scene1's caustic passed
-// Lepski's test while bending towards its edge (2000 measured worse there), and the fits' cost (a
+// Lepski's test while bending towards its edge (3000 measured worse there), and the fits' cost (a
 // node's subtree walk at terms^2 a functional) stays on the few nodes with most hits
 // (docs/criteria.md, "Higher-order fits from the subtree").
 inline constexpr std::uint64_t kMinRaisedFitHits = 5000;
