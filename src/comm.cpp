@@ -6,8 +6,10 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <string>
+#include <thread>
 
 namespace hmcrad {
 
@@ -49,6 +51,10 @@ Comm::Comm(int* argc, char*** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
   if (size_ == 1) return;
+  MPI_Comm node = MPI_COMM_NULL;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &node_size_);
+  MPI_Comm_free(&node);
   window_ = std::make_unique<Window>();
   receipt_ = std::make_unique<Receipt>();
   const MPI_Aint bytes = is_root() ? MPI_Aint(kCounters * sizeof(std::uint64_t)) : 0;
@@ -58,8 +64,27 @@ Comm::Comm(int* argc, char*** argv) {
   MPI_Win_lock_all(0, window_->win);  // one passive-target access epoch for the whole run
 }
 
+namespace {
+
+// A barrier that sleeps between its tests. Open MPI's blocking calls poll without pause, so a rank that
+// waits in MPI_Win_free's or MPI_Finalize's barrier while the root writes the result keeps a core at
+// 100% for that time (measured: the waiting rank's user time was the root's writing time); sleeping
+// 1 ms between tests leaves the core to the root's threads and adds at most 1 ms to the job.
+void quiet_barrier() {
+  MPI_Request request = MPI_REQUEST_NULL;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+}  // namespace
+
 Comm::~Comm() {
   if (window_) {
+    quiet_barrier();
     MPI_Win_unlock_all(window_->win);
     MPI_Win_free(&window_->win);
   }

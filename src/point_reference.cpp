@@ -1,11 +1,11 @@
 #include "hmcrad/point_reference.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <thread>
 
+#include "hmcrad/parallel.hpp"
 #include "hmcrad/transport.hpp"
 
 namespace hmcrad {
@@ -213,16 +213,9 @@ std::vector<PointEstimate> estimate_points(const PathTracer& tracer, const std::
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   threads = std::min<unsigned>(threads, std::max<std::size_t>(1, points.size()));
   std::vector<PointEstimate> out(points.size());
-  std::atomic<std::size_t> next{0};
-  auto work = [&] {
-    enable_ftz_daz();
-    for (std::size_t i; (i = next.fetch_add(1)) < points.size();)
-      out[i] = tracer.estimate(points[i].patch, points[i].point, seed, i, paths);
-  };
-  std::vector<std::thread> pool;
-  for (unsigned k = 1; k < threads; ++k) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
+  enable_ftz_daz();  // the tracer's mode, which the workers take from this thread
+  parallel_for(points.size(), int(threads),
+               [&](std::size_t i) { out[i] = tracer.estimate(points[i].patch, points[i].point, seed, i, paths); }, 1);
   return out;
 }
 

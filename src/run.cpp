@@ -304,7 +304,10 @@ struct Loop {
   }
 
   void finish(const std::vector<std::uint64_t>& per_rank, int threads) const {
-    write_run_file(options.out, false, scene, meta, state);
+    // The other ranks on this node have finished and sleep until the root is done (Comm's destructor):
+    // their cores build the display solution too, within what this process may run on.
+    const int result_threads = std::max(1, std::min(threads * comm.node_size(), default_threads()));
+    write_run_file(options.out, false, scene, meta, state, result_threads);
     std::error_code ec;
     if (wrote_checkpoint) {  // superseded by the result, with what a killed writer of it left behind
       std::filesystem::remove(checkpoint_path, ec);

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <utility>
 #include <stdexcept>
 
 #include "hmcrad/basis.hpp"
+#include "hmcrad/parallel.hpp"
 #include "hmcrad/polynomial_fit.hpp"
 #include "hmcrad/refine.hpp"
 #include "hmcrad/triangulate.hpp"
@@ -118,16 +121,32 @@ LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t) {
 }
 
 LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                         std::uint64_t photons, double watts_per_weight, int degree) {
+                         std::uint64_t photons, double watts_per_weight, int degree, int threads) {
   LevelFitTable table;
   if (degree < 2) return table;
   table.index.assign(forest.size(), -1);
-  for (NodeId id = 0; id < NodeId(forest.size()); ++id) {
-    if (forest.role(id) == Role::preview || forest.first_child(id) == kNoNode) continue;
-    PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
-    if (!fit.usable) continue;
-    table.index[id] = std::int32_t(table.fits.size());
-    table.fits.push_back(fit);
+  // Each block of node ids fits its own nodes (a node's fit reads only the tallies); the blocks are then
+  // appended in id order, so the table is the same on any number of threads.
+  constexpr std::size_t kBlock = 512;
+  const std::size_t nodes = forest.size(), blocks = (nodes + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::pair<NodeId, PolynomialFit>>> found(blocks);
+  parallel_for(blocks, threads, [&](std::size_t b) {
+    for (std::size_t i = b * kBlock; i < std::min(nodes, (b + 1) * kBlock); ++i) {
+      const NodeId id = NodeId(i);
+      if (forest.role(id) == Role::preview || forest.first_child(id) == kNoNode) continue;
+      PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree);
+      if (fit.usable) found[b].emplace_back(id, fit);
+    }
+  }, 1);
+  std::size_t total = 0;
+  for (const auto& f : found) total += f.size();
+  table.fits.reserve(total);
+  for (auto& f : found) {
+    for (const auto& [id, fit] : f) {
+      table.index[id] = std::int32_t(table.fits.size());
+      table.fits.push_back(fit);
+    }
+    std::vector<std::pair<NodeId, PolynomialFit>>().swap(f);  // freed as it is appended: one copy at a time
   }
   return table;
 }
@@ -183,7 +202,7 @@ LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistic
                       chosen_depth, kappa);
 }
 
-Solution::Solution(RunFile file, Estimator estimator)
+Solution::Solution(RunFile file, Estimator estimator, int threads)
     : file_(std::move(file)), linear_(has_linear_elements(file_.meta.method)), estimator_(estimator) {
   const Forest& f = forest();
   const bool fitted = linear_ || estimator_ == Estimator::levels;
@@ -193,10 +212,13 @@ Solution::Solution(RunFile file, Estimator estimator)
   const double wpw = file_.meta.watts_per_weight;
   // Only the leaves' values and slopes are kept: the fits serve this loop alone.
   const LevelFitTable level_fits = estimator_ == Estimator::levels
-                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree)
+                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree, threads)
                                        : LevelFitTable{};
   const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits};
-  for (NodeId id : f.current_nodes()) {
+  // Every leaf, patch and edge table below is computed from the inputs alone into its own slot.
+  const std::vector<NodeId> leaves = f.current_nodes();
+  parallel_for(leaves.size(), threads, [&](std::size_t i) {
+    const NodeId id = leaves[i];
     if (estimator_ == Estimator::levels) {
       // The chosen level at the leaf's centroid: the value the triangulation puts at the leaf centre,
       // with that level's slope for the boundary vertices.
@@ -207,22 +229,23 @@ Solution::Solution(RunFile file, Estimator estimator)
       const LevelEstimate e = choose_level(levels, id, s, t);
       node_irradiance_[id] = e.value;
       ds[id] = e.fit.ds, dt[id] = e.fit.dt;
-      continue;
+      return;
     }
     const NodeFit fit = fit_node(f, file_.state.statistics, id, scene(), photons, wpw, linear_);
     node_irradiance_[id] = fit.mean;
     if (linear_) ds[id] = fit.ds, dt[id] = fit.dt;
-  }
-  triangulations_.reserve(scene().patches.size());
-  for (int p = 0; p < int(scene().patches.size()); ++p)
-    triangulations_.emplace_back(fitted ? patch_leaves(f, p, node_irradiance_, ds, dt)
-                                        : patch_leaves(f, p, node_irradiance_));
-  for (PatchTriangulation& tri : triangulations_) tri.clamp_nonnegative();
+  });
+  const std::size_t patches = scene().patches.size();
+  std::vector<std::optional<PatchTriangulation>> tris(patches);
+  if (estimator_ == Estimator::levels) edges_.resize(patches);
+  parallel_for(patches, threads, [&](std::size_t p) {
+    tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt) : patch_leaves(f, int(p), node_irradiance_));
+    tris[p]->clamp_nonnegative();
+    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, file_.state.statistics, int(p));
+  }, 8);
+  triangulations_.reserve(patches);
+  for (std::optional<PatchTriangulation>& tri : tris) triangulations_.push_back(std::move(*tri));
   for (Rgb& e : node_irradiance_) e = nonnegative(e);
-  if (estimator_ == Estimator::levels) {
-    edges_.reserve(scene().patches.size());
-    for (int p = 0; p < int(scene().patches.size()); ++p) edges_.push_back(patch_edges(f, file_.state.statistics, p));
-  }
 }
 
 Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const {

@@ -15,6 +15,8 @@ class Comm {
   // Initialises MPI (once per process) when launched by an MPI launcher (mpirun, mpiexec, srun: see
   // launched_by_mpi) and finalises it on destruction; otherwise one rank without MPI, which spares a
   // singleton start-up of MPI (most of a short run's time, docs/performance.md).
+  // The destructor waits for every rank to get there without keeping its core busy: a rank done with
+  // its photons sleeps while the root writes the result, whose display solution uses that core.
   Comm(int* argc, char*** argv);
   // One rank, no MPI (benchmarks, tests).
   Comm();
@@ -28,6 +30,8 @@ class Comm {
   int rank() const { return rank_; }
   int size() const { return size_; }
   bool is_root() const { return rank_ == 0; }
+  // How many of the job's ranks run on this rank's node (this one included).
+  int node_size() const { return node_size_; }
 
   // The epochs' photon counters, shared by every rank and thread: returns counter `c`'s value and
   // adds n, so each caller gets the next chunk [value, value + n) of the epoch's photons and a faster
@@ -68,7 +72,7 @@ class Comm {
   [[noreturn]] void abort(int code) const;
 
  private:
-  int rank_ = 0, size_ = 1;
+  int rank_ = 0, size_ = 1, node_size_ = 1;
   bool owns_mpi_ = false;  // this object initialised MPI, so it finalises it
   struct Window;           // the counters' MPI window (several ranks only)
   std::unique_ptr<Window> window_;

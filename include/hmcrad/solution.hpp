@@ -81,9 +81,10 @@ struct LevelFitTable {
   }
 };
 // Every level's polynomial fit of `degree` from its subtree (polynomial_fit.hpp); degree < 2: none (the
-// linear fits alone). Previews get none: they are never a level of a leaf's chain.
+// linear fits alone). Previews get none: they are never a level of a leaf's chain. On up to `threads`
+// threads (parallel.hpp); the table does not depend on how many.
 LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics, const Scene& scene,
-                         std::uint64_t photons, double watts_per_weight, int degree);
+                         std::uint64_t photons, double watts_per_weight, int degree, int threads = 1);
 // The levels' estimators of one solution: a node's polynomial fit where usable, its linear fit otherwise.
 struct LevelFits {
   const Forest& forest;
@@ -132,7 +133,9 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
 
 class Solution {
  public:
-  explicit Solution(RunFile file, Estimator estimator = Estimator::levels);
+  // Built on up to `threads` threads (the level fits, the leaves' values, the patches' triangulations):
+  // the same solution, bit for bit, on any number.
+  explicit Solution(RunFile file, Estimator estimator = Estimator::levels, int threads = 1);
   static Solution load(const std::string& path, Estimator estimator = Estimator::levels) {
     return Solution(read_run_file(path), estimator);
   }

@@ -223,8 +223,9 @@ void write_spheres(const h5::Group& g, const Scene& scene) {
 // The program's own interpolated solution (what `export --interpolate` writes and `render --interpolate`
 // shows): per patch its T-vertex-free triangulation, vertices shared by the triangles that meet there,
 // each vertex valued by the Solution's interpolation. Results only: a checkpoint is for resuming.
-void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
-  const Solution solution(RunFile{"", false, scene, meta, state});  // a copy: the writer's inputs stay const
+void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
+  // A copy: the writer's inputs stay const.
+  const Solution solution(RunFile{"", false, scene, meta, state}, Estimator::levels, threads);
   std::vector<std::int32_t> leaf_row(state.forest.size(), -1);
   {
     std::int32_t row = 0;
@@ -433,7 +434,7 @@ void check_mesh_files(const std::string& path, const std::string& recorded, cons
 }
 
 void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, const RunMeta& meta,
-                    const RunState& state) {
+                    const RunState& state, int threads) {
   f.set_attr("filetype", std::string(checkpoint ? kCheckpointFileType : kResultFileType));
   f.set_attr("format_version", kFormatVersion);
 
@@ -457,7 +458,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   write_spheres(f.create_group("spheres"), scene);
   write_forest(f.create_group("forest"), state.forest, state.statistics);
   write_leaves(f.create_group("leaves"), scene, meta, state);
-  if (!checkpoint) write_mesh(f.create_group("mesh"), scene, meta, state);
+  if (!checkpoint) write_mesh(f.create_group("mesh"), scene, meta, state, threads);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
 
@@ -498,12 +499,12 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
 }  // namespace
 
 void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
-                    const RunState& state) {
+                    const RunState& state, int threads) {
   const std::string tmp = path + ".tmp";
   std::error_code ec;
   try {
     h5::Group f = h5::create_file(tmp, kChecksumBlock);
-    write_contents(f, checkpoint, scene, meta, state);
+    write_contents(f, checkpoint, scene, meta, state, threads);
     f.flush();
     f.close();
     write_checksum(tmp);

@@ -24,9 +24,10 @@ struct RunMeta {
   std::vector<std::string> hosts;  // every rank's host name, in rank order (provenance only)
 };
 
-// Writes `path` atomically (path + ".tmp", then rename). Throws std::runtime_error on failure.
+// Writes `path` atomically (path + ".tmp", then rename). Throws std::runtime_error on failure. A
+// result's display solution (/mesh) is built on up to `threads` threads; the file does not depend on it.
 void write_run_file(const std::string& path, bool checkpoint, const Scene& scene, const RunMeta& meta,
-                    const RunState& state);
+                    const RunState& state, int threads = 1);
 
 // A run file read back: the scene re-parsed from the stored text, the meta and the state.
 struct RunFile {
