@@ -15,7 +15,8 @@
 #   HMCRAD_HOME     the repository (default: found from the submitted script's path, else SLURM_SUBMIT_DIR)
 #   HMCRAD_BIN      the binary (default: $HMCRAD_HOME/build/release/hmcrad)
 #   HMCRAD_MPI_ENV  file sourced before mpirun (default: $HMCRAD_HOME/scripts/mpi-env.sh, which allows
-#                   running as root and oversubscription and picks shared memory + TCP; set it to an
+#                   running as root and oversubscription, picks shared memory + TCP, and spares every
+#                   rank's start hwloc's GPU/display plugins and PMIx's shared-memory store; set it to an
 #                   empty string on a cluster with a fast fabric, to keep the site's MPI settings)
 #   HMCRAD_MPIRUN   launcher command (default: "mpirun -np $SLURM_NTASKS", plus "--map-by slot:PE=N"
 #                   when the job has --cpus-per-task=N; OpenMPI takes the allocation from Slurm)
