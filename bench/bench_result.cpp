@@ -62,8 +62,8 @@ Cost solution_cost(const RunFile& file, int threads, std::optional<Solution>& ke
 
 Cost fit_cost(const RunFile& file, int threads) {
   return measure([&] {
-    fit_levels(file.state.forest, file.state.statistics, file.scene, file.state.photons_done, file.meta.watts_per_weight,
-               kLevelFitDegree, threads);
+    fit_levels(file.state.forest, file.state.statistics, file.scene, file.state.photons_done,
+               file.meta.watts_per_weight, kLevelFitDegree, threads);
   });
 }
 
@@ -90,8 +90,8 @@ bool same_solution(const Solution& a, const Solution& b) {
     for (std::size_t i = 0; i < x.triangles().size(); ++i)
       if (x.triangles()[i].v != y.triangles()[i].v || x.triangles()[i].owner != y.triangles()[i].owner) return false;
   }
-  return a.node_irradiance().size() == b.node_irradiance().size() &&
-         std::memcmp(a.node_irradiance().data(), b.node_irradiance().data(), a.node_irradiance().size() * sizeof(Rgb)) == 0;
+  const std::vector<Rgb> &x = a.node_irradiance(), &y = b.node_irradiance();
+  return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(Rgb)) == 0;
 }
 
 std::string load_average() {

@@ -67,9 +67,10 @@ Comm::Comm(int* argc, char*** argv) {
 namespace {
 
 // A barrier that sleeps between its tests. Open MPI's blocking calls poll without pause, so a rank that
-// waits in MPI_Win_free's or MPI_Finalize's barrier while the root writes the result keeps a core at
-// 100% for that time (measured: the waiting rank's user time was the root's writing time); sleeping
-// 1 ms between tests leaves the core to the root's threads and adds at most 1 ms to the job.
+// waited in MPI_Win_free's barrier while the root wrote the result kept its core busy all that time
+// (a 2-rank office run: the waiting rank's user time 0.34 s, 0.20 s with this; docs/performance.md,
+// "The end on every core of the job"); sleeping 1 ms between tests leaves the core to the root's
+// threads and adds at most about 1 ms to the job.
 void quiet_barrier() {
   MPI_Request request = MPI_REQUEST_NULL;
   MPI_Ibarrier(MPI_COMM_WORLD, &request);

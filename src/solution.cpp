@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
-#include <utility>
 #include <stdexcept>
+#include <utility>
 
 #include "hmcrad/basis.hpp"
 #include "hmcrad/parallel.hpp"
@@ -211,9 +211,10 @@ Solution::Solution(RunFile file, Estimator estimator, int threads)
   const std::uint64_t photons = file_.state.photons_done;
   const double wpw = file_.meta.watts_per_weight;
   // Only the leaves' values and slopes are kept: the fits serve this loop alone.
-  const LevelFitTable level_fits = estimator_ == Estimator::levels
-                                       ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree, threads)
-                                       : LevelFitTable{};
+  const LevelFitTable level_fits =
+      estimator_ == Estimator::levels
+          ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree, threads)
+          : LevelFitTable{};
   const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits};
   // Every leaf, patch and edge table below is computed from the inputs alone into its own slot.
   const std::vector<NodeId> leaves = f.current_nodes();
@@ -239,7 +240,8 @@ Solution::Solution(RunFile file, Estimator estimator, int threads)
   std::vector<std::optional<PatchTriangulation>> tris(patches);
   if (estimator_ == Estimator::levels) edges_.resize(patches);
   parallel_for(patches, threads, [&](std::size_t p) {
-    tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt) : patch_leaves(f, int(p), node_irradiance_));
+    tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt)
+                           : patch_leaves(f, int(p), node_irradiance_));
     tris[p]->clamp_nonnegative();
     if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, file_.state.statistics, int(p));
   }, 8);

@@ -20,7 +20,8 @@ TEST(ParallelFor, CallsEveryItemOnceOnAnyThreadCount) {
       const std::size_t n = 1000;
       std::vector<std::atomic<int>> calls(n);
       parallel_for(n, threads, [&](std::size_t i) { calls[i].fetch_add(1); }, block);
-      for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(calls[i].load(), 1) << threads << " threads, block " << block << ", item " << i;
+      for (std::size_t i = 0; i < n; ++i)
+        ASSERT_EQ(calls[i].load(), 1) << threads << " threads, block " << block << ", item " << i;
     }
   }
   parallel_for(0, 4, [](std::size_t) { FAIL() << "no items, no calls"; });

@@ -299,35 +299,35 @@ TEST_F(ProbeExportTest, ConstantPlyHasOneQuadPerLeaf) {
 // The display solution is built on several threads at the end of a run (the job's idle cores): the
 // same bits on any number, in memory and in the results file's /mesh.
 TEST_F(ProbeExportTest, TheDisplaySolutionDoesNotDependOnTheThreadCount) {
-  for (const char* scene : {"scene1"}) {
-    const RunFile file = read_run_file(path(std::string(scene) + ".h5"));
-    ASSERT_GT(file.state.forest.size(), 1024u) << scene << ": several blocks of level fits";
-    const Solution one(file, Estimator::levels, 1);
-    for (int threads : {2, 5}) {
-      const Solution many(file, Estimator::levels, threads);
-      ASSERT_EQ(many.node_irradiance().size(), one.node_irradiance().size());
-      for (std::size_t i = 0; i < one.node_irradiance().size(); ++i)
+  const RunFile file = read_run_file(path("scene1.h5"));
+  ASSERT_GT(file.state.forest.size(), 1024u) << "several blocks of level fits";
+  const Solution one(file, Estimator::levels, 1);
+  for (int threads : {2, 5}) {
+    const Solution many(file, Estimator::levels, threads);
+    ASSERT_EQ(many.node_irradiance().size(), one.node_irradiance().size());
+    for (std::size_t i = 0; i < one.node_irradiance().size(); ++i)
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(many.node_irradiance()[i][c], one.node_irradiance()[i][c]) << threads << " threads, node " << i;
+    for (int p = 0; p < int(file.scene.patches.size()); ++p) {
+      const auto &a = one.triangulation(p).vertices(), &b = many.triangulation(p).vertices();
+      ASSERT_EQ(a.size(), b.size()) << threads << " threads, patch " << p;
+      for (std::size_t v = 0; v < a.size(); ++v)
         for (int c = 0; c < 3; ++c)
-          ASSERT_EQ(many.node_irradiance()[i][c], one.node_irradiance()[i][c]) << scene << " node " << i;
-      for (int p = 0; p < int(file.scene.patches.size()); ++p) {
-        const auto &a = one.triangulation(p).vertices(), &b = many.triangulation(p).vertices();
-        ASSERT_EQ(a.size(), b.size()) << scene << " patch " << p;
-        for (std::size_t v = 0; v < a.size(); ++v)
-          for (int c = 0; c < 3; ++c) ASSERT_EQ(a[v].value[c], b[v].value[c]) << scene << " patch " << p << " vertex " << v;
-      }
+          ASSERT_EQ(a[v].value[c], b[v].value[c]) << threads << " threads, patch " << p << " vertex " << v;
     }
-    std::vector<std::vector<double>> mesh;
-    for (int threads : {1, 2}) {
-      const std::string out = path(std::string(scene) + "-threads" + std::to_string(threads) + ".h5");
-      write_run_file(out, false, file.scene, file.meta, file.state, threads);
-      const h5::Group g = h5::open_file(out).open_group("mesh");
-      mesh.push_back(g.read<double>("irradiance"));
-      const std::vector<double> vertices = g.read<double>("vertices");
-      mesh.back().insert(mesh.back().end(), vertices.begin(), vertices.end());
-    }
-    ASSERT_FALSE(mesh[0].empty());
-    EXPECT_EQ(mesh[0], mesh[1]) << scene;
   }
+  std::vector<std::vector<double>> mesh;  // /mesh's irradiance, then its vertices
+  for (int threads : {1, 2}) {
+    const std::string out = path("scene1-threads" + std::to_string(threads) + ".h5");
+    write_run_file(out, false, file.scene, file.meta, file.state, threads);
+    const h5::Group g = h5::open_file(out).open_group("mesh");
+    mesh.push_back(g.read<double>("irradiance"));
+    const std::vector<double> vertices = g.read<double>("vertices");
+    mesh.back().insert(mesh.back().end(), vertices.begin(), vertices.end());
+  }
+  ASSERT_FALSE(mesh[0].empty());
+  EXPECT_EQ(mesh[0], mesh[1]);
 }
+
 }  // namespace
 }  // namespace hmcrad
