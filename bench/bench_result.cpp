@@ -3,6 +3,8 @@
 // medians. Also checks that the N-thread solution is the 1-thread one bit for bit.
 //
 //   bench_result RESULT.h5 [--threads N] [--repeats R]      (N default 2, R default 5)
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -119,7 +121,8 @@ int main(int argc, char** argv) {
   enable_ftz_daz();     // as the root's thread runs when it writes the result
   try {
     const RunFile file = read_run_file(path);
-    const std::string out = (std::filesystem::temp_directory_path() / "bench_result.h5").string();
+    const std::string out =
+        (std::filesystem::temp_directory_path() / ("bench_result-" + std::to_string(getpid()) + ".h5")).string();
     std::printf("%s: %zu patches, %zu nodes, %zu leaves, %llu photons\n", path.c_str(), file.scene.patches.size(),
                 file.state.forest.size(), file.state.forest.current_count(),
                 (unsigned long long)file.state.photons_done);

@@ -4,7 +4,8 @@
 # machine moves every figure.
 #   1. scene1, 10^7 photons: 2 ranks vs 1 rank, and 1 rank x 2 threads vs 1 x 1; exchange share
 #   2. the 2006-patch scene (scripts/make-boxes-scene.py), 3 x 10^6 photons: 2 ranks vs 1; exchange share
-#   3. the office scene (scripts/make-office.py), same photons as the boxes: 2 ranks vs 1; exchange share
+#   3. the office scene (scripts/make-office.py), same photons as the boxes: 2 ranks vs 1; exchange share;
+#      the root's end of its 1-rank result on 1 and 2 threads (bench_result)
 #   4. start-up: a 1-photon run of open-floor outside mpirun
 #   5. the raw exchange cost (bench_reduce) and the tracer against bare Embree (bench_throughput)
 # Usage: scripts/bench-scaling.sh [repeats=3] [scene1 photons=1e7] [boxes photons=3e6]
@@ -91,6 +92,10 @@ $py scripts/make-boxes-scene.py "$work/boxes.toml"
 pair boxes "$work/boxes.toml" "$box_photons" "1 1" "2 1"
 $py scripts/make-office.py "$work" >/dev/null
 pair office "$work/office.toml" "$box_photons" "1 1" "2 1"
+# The root's serial end of that office run (the display solution and the results file), on 1 thread
+# and on the 2 that a 2-rank job gives it (docs/performance.md, "The end on every core of the job").
+echo "== the root's end: bench_result on the first 1 x 1 office result $(load)"
+build/release/bench_result "$work/office-1x1-1.h5" --threads 2 --repeats "$((2 * repeats + 1))"
 
 echo "== start-up: hmcrad run config/open-floor.toml --photons 1, outside mpirun, 11 runs $(load)"
 for k in $(seq 11); do
