@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <stdexcept>
 #include <utility>
@@ -67,7 +68,9 @@ Estimator parse_estimator(const std::string& name) {
 
 std::string estimator_description(Estimator estimator) {
   if (estimator == Estimator::leaves) return "leaves: each leaf's own fit";
-  return "levels: Lepski's choice (kappa " + std::to_string(int(kLepskiKappa)) + ") among the chain's fits of degree " +
+  char kappa[16];
+  std::snprintf(kappa, sizeof kappa, "%g", kLepskiKappa);  // 3.5, not std::to_string's 3.500000
+  return "levels: Lepski's choice (kappa " + std::string(kappa) + ") among the chain's fits of degree " +
          std::to_string(kLevelFitDegree) + " to " + std::to_string(kLevelFitMaxDegree) +
          " (each node's by Mallows' C_p) from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
          " hits checked by their Poisson variance under the candidate; negative values raised to 0; interpolated "

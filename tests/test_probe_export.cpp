@@ -11,7 +11,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -231,9 +233,13 @@ TEST_F(ProbeExportTest, InterpolatedPlyMatchesProbeAtItsVertices) {
 
   // Probe every leaf-centre vertex. Boundary vertices are left out: they lie on two patches' edges,
   // and a patch's boundary corner may lie inside another patch (the occluder's bottom edge on the
-  // floor), where probe rightly answers for the other patch.
+  // floor), where probe rightly answers for the other patch. Inside a leaf whose own fit departs from
+  // the interpolation, the interpolated probe adds the edge rule, which the vertices cannot carry
+  // (docs/criteria.md, "Edges inside the display"): there probe must give the solution's edge-ruled
+  // value instead (`edged`).
   std::string csv = "x,y,z\n";
   std::vector<std::size_t> probed;
+  std::vector<std::optional<Rgb>> edged;
   char buf[128];
   std::size_t base = 0;
   for (int p = 0; p < int(solution.scene().patches.size()); ++p) {
@@ -246,6 +252,12 @@ TEST_F(ProbeExportTest, InterpolatedPlyMatchesProbeAtItsVertices) {
       std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g\n", x.x, x.y, x.z);
       csv += buf;
       probed.push_back(base + i);
+      const Rgb shown = solution.radiosity(p, where->s, where->t, true);
+      const Rgb plain = solution.scene().patches[p].reflectance *
+                        solution.triangulation(p).interpolate(where->s, where->t);
+      bool moved = false;
+      for (int c = 0; c < 3; ++c) moved |= std::abs(shown.c[c] - plain.c[c]) > 1e-9 * std::abs(plain.c[c]) + 1e-12;
+      edged.push_back(moved ? std::optional<Rgb>(shown) : std::nullopt);
     }
     base += tv.size();
   }
@@ -256,11 +268,16 @@ TEST_F(ProbeExportTest, InterpolatedPlyMatchesProbeAtItsVertices) {
   ASSERT_EQ(rows.size(), probed.size());
   // The PLY holds floats: positions off by up to half a float ulp (~2e-7 m at 5 m), values rounded
   // to 2^-24 relative; against leaves a few cm wide that moves the interpolated value by < 1e-4.
-  for (std::size_t k = 0; k < rows.size(); ++k)
+  std::size_t plain = 0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    plain += !edged[k];
     for (int c = 0; c < 3; ++c) {
-      const double want = mesh.radiosity[probed[k]][c];
+      const double want = edged[k] ? edged[k]->c[c] : double(mesh.radiosity[probed[k]][c]);
       EXPECT_NEAR(rows[k].b[c], want, 1e-4 * std::abs(want) + 1e-9) << "vertex " << probed[k];
     }
+  }
+  // The edge rule acts near sharp edges only: most leaf centres are compared against the PLY itself.
+  EXPECT_GT(plain, 9 * probed.size() / 10);
 }
 
 // Constant export: each leaf its own two triangles and four vertices with the leaf's value; the

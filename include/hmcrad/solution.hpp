@@ -64,8 +64,9 @@ LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t, bool
 // levels from j to the leaf agreeing), kappa = kLepskiKappa; v_k is level k's own variance where it is
 // usable, else the variance it would have if f_j were the light there (`poisson`), so a dark leaf (no
 // hits where a coarse fit predicts many) keeps its zero. Returns the chosen level's estimate and its
-// depth.
-inline constexpr double kLepskiKappa = 3.0;
+// depth. 3.5: measured against 3 with the raised degrees and the neighbour test (docs/criteria.md,
+// "Why kappa = 3.5").
+inline constexpr double kLepskiKappa = 3.5;
 // The degrees of the levels' fits the display uses: each node's C_p choice between kLevelFitDegree (a
 // cubic: measured against 2 and the linear fits alone) and kLevelFitMaxDegree where its hits allow
 // (docs/criteria.md, "Higher-order fits from the subtree").
