@@ -88,7 +88,6 @@ for label, fs in ((f"{b[0]}x{b[1]}", fb),):
 PY
 }
 
-
 # ceiling NAME SCENE PHOTONS: the speed-up the machine itself allows for two ranks of this scene. One
 # 1-rank job alone, then two independent 1-rank jobs started together (the same settings, nothing
 # shared), alternated `repeats` times: 2 x alone / (the later of the two) is what two cores give two

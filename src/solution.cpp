@@ -138,16 +138,16 @@ LevelFitTable fit_levels(const Forest& forest, const NodeStatistics& statistics,
       if (forest.role(id) == Role::preview || forest.first_child(id) == kNoNode) continue;
       PolynomialFit fit = fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree,
                                          std::max(degree, max_degree));
-      if (fit.usable) found[b].emplace_back(id, fit);
+      if (fit.usable) found[b].emplace_back(id, std::move(fit));
     }
   }, 1);
   std::size_t total = 0;
   for (const auto& f : found) total += f.size();
   table.fits.reserve(total);
   for (auto& f : found) {
-    for (const auto& [id, fit] : f) {
+    for (auto& [id, fit] : f) {
       table.index[id] = std::int32_t(table.fits.size());
-      table.fits.push_back(fit);
+      table.fits.push_back(std::move(fit));  // its coefficient arrays move, not copy
     }
     std::vector<std::pair<NodeId, PolynomialFit>>().swap(f);  // freed as it is appended: one copy at a time
   }
@@ -205,9 +205,8 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
     chosen = j;
   }
   if (chosen_depth) *chosen_depth = forest.depth(chain[chosen]);
-  if (fits.fits && fits.fits->find(chain[chosen])) {
-    fits.fits->find(chain[chosen])->gradient(s, t, level[chosen].fit.ds, level[chosen].fit.dt);
-  }
+  if (const PolynomialFit* poly = fits.fits ? fits.fits->find(chain[chosen]) : nullptr)
+    poly->gradient(s, t, level[chosen].fit.ds, level[chosen].fit.dt);
   return level[chosen];
 }
 
