@@ -61,6 +61,26 @@ constexpr std::pair<const char*, Measure> kMeasures[] = {
   throw InputError("subdivision method '" + method + "': " + why + "; accepted: " + kAccepted);
 }
 
+// Step stages: a leaf whose light steps inside it, dimly lit (a lamp's outline on the ceiling: 100-600
+// hits at depth 7 on scene1 and scene2 at 10^7 photons), reaches the table's first stage late or never.
+// Its previews already differ at a fraction of those hits: a black preview beside lit ones stands
+// sqrt(n) standard deviations from the rest, 8.7 at 75 hits; the ceiling's, behind the lamp's edge,
+// get ~10% of the hits and stood 4.8-6.4 at 140. So the previews are tested at these hits too, at 1.5 k,
+// where a uniformly lit node's contrast (a child with at most 5 of 75 hits) has a chance ~2e-4 a test
+// (docs/criteria.md, "Steps inside a leaf").
+constexpr std::uint64_t kStepHits[] = {75, 150};
+constexpr double kStepK = 1.5;  // times k
+
+void add_step_stages(Criterion& criterion) {
+  std::vector<Stage> stages;
+  for (std::uint64_t n : kStepHits)
+    if (n < criterion.stages.front().hits)  // the share threshold these k make, as a count table would
+      stages.push_back({n, std::sqrt(3.0 / double(n)) * kStepK * criterion.k});
+  criterion.step_stages = stages.size();
+  criterion.step_k = kStepK * criterion.k;
+  criterion.stages.insert(criterion.stages.begin(), stages.begin(), stages.end());
+}
+
 }  // namespace
 
 Criterion parse_criterion(const std::string& method, const RunSettings& settings) {
@@ -102,6 +122,7 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   // and neighbours of unequal size carry unequal curvature bias at their shared edge (docs/criteria.md,
   // "Edges between leaves": measured, k gave scene2 20% more leaves for no gain).
   if (criterion.measure == Measure::variance && !criterion.linear) criterion.neighbour_k = std::sqrt(2.0) * criterion.k;
+  if (multistage && criterion.measure == Measure::variance && !criterion.linear) add_step_stages(criterion);
   criterion.retest = settings.retest_after_last_stage;
   return criterion;
 }
@@ -477,7 +498,10 @@ std::vector<NodeId> decide_splits(const Forest& forest, NodeStatistics& statisti
       continue;
     }
     ++report.tests;
-    if (!differs(forest, statistics, id, criterion, criterion.stages[std::size_t(due.stage)], photon_now)) continue;
+    const bool step = std::size_t(due.stage) < criterion.step_stages;
+    if (step ? !variance_differs(forest, statistics, forest.first_child(id), criterion.step_k, photon_now)
+             : !differs(forest, statistics, id, criterion, criterion.stages[std::size_t(due.stage)], photon_now))
+      continue;
     const std::uint64_t cost = forest.split_cost(id);
     if (forest.size() + pending + cost > max_nodes) {
       ++report.refused_nodes;

@@ -402,6 +402,114 @@ TEST(UniformLight, NeighbourFalseSplitsStayBelowTheChebyshevBound) {
   }
 }
 
+// ---- steps inside a leaf (the step stages) ------------------------------------------------------
+
+Criterion without_steps(Criterion c) {
+  c.stages.erase(c.stages.begin(), c.stages.begin() + std::ptrdiff_t(c.step_stages));
+  c.step_stages = 0;
+  return c;
+}
+
+// A dim step inside the leaves: light 1 for s < 0.3, 0.05 beyond (a lamp's outline on the ceiling). 0.3
+// is no binary fraction, so at every depth the edge lies inside a leaf. Where the leaf's lit part is at
+// most half of it, its two preview children beyond the edge are dim: with weights 1 : 1 : 0.05 : 0.05
+// (the worst case, lit part exactly half) a dim child stands D / sd = 0.905 n / sqrt(1.19 n) = 0.83
+// sqrt(n) from the rest, 7.2 at 75 hits and 10.2 at 150, against the step stages' 1.5 k = 4.7: such a
+// leaf is split at the first step stage, or the second if it is unlucky. So at the run's end (epochs
+// of 2 x 10^4 photons, 2 x 10^6 photons) no leaf on the edge with a dim half has 150 hits since its
+// previews; without the step stages they keep up to 300 (observed 276-277). The starting cells (1/4
+// wide) that do not hold the edge refine as without them (same photons; a uniformly lit node's step
+// test splits with chance ~1e-4, below), but for the one beside it.
+TEST(Steps, DimStepInsideALeafSplitsByTheSecondStepStage) {
+  constexpr double kEdge = 0.3;
+  const auto step = [](double s, double) { return s < kEdge ? 1.0 : 0.05; };
+  const Criterion with = default_variance();
+  ASSERT_EQ(with.step_stages, 2u);
+  const Criterion without = without_steps(with);
+  // The most hits since its previews of a current node with previews on the edge whose lit part is at
+  // most half, and how many such nodes.
+  const auto dim_edge_leaves = [&](const Tree& tree) {
+    std::uint64_t most = 0, count = 0;
+    for (NodeId id = 0; id < NodeId(tree.f.size()); ++id) {
+      const Node n = tree.f.node(id);
+      if (tree.f.role(id) != Role::current || !n.has_children()) continue;
+      const double lit = (kEdge - n.s0()) / n.size();
+      if (!(lit > 0 && lit <= 0.5)) continue;
+      ++count;
+      most = std::max(most, tree.st.hits[id] - tree.st.preview_base[id]);
+    }
+    return std::make_pair(most, count);
+  };
+  int far = 0, far_changed = 0;
+  for (std::uint64_t seed : {31, 32}) {
+    const Tree a = refine_grid(step, 1.0, with, 2000000, seed);
+    const Tree b = refine_grid(step, 1.0, without, 2000000, seed);
+    const auto [most_with, count_with] = dim_edge_leaves(a);
+    const auto [most_without, count_without] = dim_edge_leaves(b);
+    std::printf("seed %llu: leaves %zu / %zu; dim edge leaves %llu / %llu, most hits since previews %llu / %llu\n",
+                (unsigned long long)seed, a.f.current_count(), b.f.current_count(), (unsigned long long)count_with,
+                (unsigned long long)count_without, (unsigned long long)most_with, (unsigned long long)most_without);
+    EXPECT_GT(count_with, 0u);
+    EXPECT_LT(most_with, 150u) << "a leaf with a dim half passed the second step stage";
+    EXPECT_GE(most_without, 150u) << "without the step stages such leaves are first tested at 300 hits";
+    for (int j = 0; j < 64; ++j)
+      for (double s : {0.05, 0.15, 0.6, 0.8, 0.95}) {
+        ++far;
+        far_changed += leaf_depth(a, s, (j + 0.5) / 64) != leaf_depth(b, s, (j + 0.5) / 64);
+      }
+  }
+  EXPECT_EQ(far_changed, 0) << "of " << far << " points in starting cells without the edge";
+}
+
+// Linear light, as for the neighbour test (density 1 +- 0.4 across the patch): a preview's share moves
+// by a few percent, far less than its standard deviation sqrt(3 / 75) = 0.2, so only chance splits
+// it at 1.5 k: ~700 step tests a run (two for each of the ~350 current nodes) at <= 2e-4 each (the
+// binomial tails, "Observed false-split rates"), 0.4 splits over the three seeds expected. A split
+// adds 16 nodes; at most 3 more splits in all than without the step stages (Poisson(0.4): P(>= 4) <
+// 1e-3), the same photons. At k instead of 1.5 k (~1% a test) it was 12.
+TEST(Steps, LinearLightSplitsAsWithoutThem) {
+  const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
+  const Criterion with = default_variance();
+  const Criterion without = without_steps(with);
+  std::size_t extra = 0;
+  for (std::uint64_t seed : {21, 22, 23}) {
+    const Tree a = refine_grid(ramp, 1.6, with, 3000000, seed);
+    const Tree b = refine_grid(ramp, 1.6, without, 3000000, seed);
+    extra += (std::max(a.f.size(), b.f.size()) - std::min(a.f.size(), b.f.size())) / 16;
+  }
+  record("step_linear_extra_splits", double(extra));
+  EXPECT_LE(extra, 3u);
+}
+
+// Uniform light at the step stages (1000 nodes, exactly 75 or 150 hits each, the weights of the variance
+// test above): a split needs a child 1.5 k = 4.7 standard deviations from the rest. For equal weights
+// that is a child with at most 5 of 75 hits (binomial chance 3.6e-5) or 17 of 150 (~5e-5); the upper
+// side is far rarer. Four children: ~2e-4 a node, 0.2 expected in 1000 nodes; with these weights'
+// spread not much more. So at most 3 of 1000 split (Poisson(0.3): P(>= 4) < 3e-4); at k itself
+// (the paper's stages' rate, ~1%) it was 12 and 7.
+TEST(UniformLight, StepStageFalseSplitsAreRare) {
+  constexpr double kNodeChance = 0.2;
+  const Criterion c = default_variance();
+  ASSERT_EQ(c.step_stages, 2u);
+  for (std::size_t i = 0; i < c.step_stages; ++i) {
+    const std::uint64_t hits = c.stages[i].hits;
+    const int nodes = 1000;
+    Tree f = adaptive(nodes, 3);
+    std::mt19937_64 rng(hits + 41);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int p = 0; p < nodes; ++p) {
+      ChildTally tally;
+      for (std::uint64_t h = 0; h < hits; ++h) tally.hit(int(rng() % 4), Rgb(1.0, 0.6, 0.3) * (0.5 + u(rng)));
+      tally.add_to(f, f.root(p));
+    }
+    RefineReport report;
+    const auto splits = decide(f, c, std::uint64_t(double(hits) / kNodeChance), kNoLimit, report);
+    EXPECT_EQ(report.tests, std::uint64_t(nodes));
+    record("step_stage_" + std::to_string(hits) + "_splits", double(splits.size()));
+    EXPECT_LE(splits.size(), 3u) << hits << " hits";
+  }
+}
+
 // ---- when nodes are due -------------------------------------------------------------------------
 
 // Feeds one uniformly lit (stratified) node `step` hits at a time and returns the hits since its
@@ -561,7 +669,14 @@ TEST(ParseCriterion, AcceptsEveryMeasureWithAndWithoutMultistage) {
   for (const auto& c : cases) {
     const Criterion criterion = parse_criterion(c.name, settings);
     EXPECT_EQ(criterion.measure, c.measure) << c.name;
-    EXPECT_EQ(criterion.stages, c.multistage ? paper_stages() : single_stage()) << c.name;
+    // variance+multistage tests steps inside a leaf first, at 75 and 150 hits at 1.5 k (share threshold
+    // sqrt(3 / n) 1.5 k, as a count table would state it); k = 2 here.
+    const bool steps = c.multistage && c.measure == Measure::variance;
+    std::vector<Stage> table = c.multistage ? paper_stages() : single_stage();
+    if (steps) table.insert(table.begin(), {{75, std::sqrt(3.0 / 75) * 3.0}, {150, std::sqrt(3.0 / 150) * 3.0}});
+    EXPECT_EQ(criterion.stages, table) << c.name;
+    EXPECT_EQ(criterion.step_stages, steps ? 2u : 0u) << c.name;
+    EXPECT_DOUBLE_EQ(criterion.step_k, steps ? 3.0 : 0.0) << c.name;
     EXPECT_DOUBLE_EQ(criterion.k, 2.0) << c.name;
     EXPECT_FALSE(criterion.retest) << c.name;
   }
@@ -573,6 +688,13 @@ TEST(ParseCriterion, UsesTheSettingsTable) {
   EXPECT_EQ(parse_criterion("count+multistage", settings).stages, settings.stages);
   EXPECT_EQ(parse_criterion("count", settings).stages, (std::vector<Stage>{{1000, 0.1}}));
   EXPECT_TRUE(parse_criterion("count", settings).retest);
+  // Step stages only below the table's first, and not with +linear.
+  const Criterion v = parse_criterion("variance+multistage", settings);
+  EXPECT_EQ(v.step_stages, 1u);
+  EXPECT_EQ(v.stages.size(), 3u);
+  EXPECT_EQ(v.stages[0].hits, 75u);
+  EXPECT_EQ(parse_criterion("variance+multistage+linear", settings).stages, settings.stages);
+  EXPECT_EQ(parse_criterion("variance+multistage+linear", settings).step_stages, 0u);
   settings.stages = {{1000, 0.1}, {100, 0.4}};
   EXPECT_THROW(parse_criterion("count", settings), InputError);
   settings.stages = {{0, 0.1}};

@@ -7,11 +7,14 @@
 //                standard errors from per-channel sums of squared weights, k = 1/sqrt(confidence).
 //                Also (without +linear) where the node's own linear fit and an edge neighbour's differ
 //                at their shared edge by more than sqrt(2) k (an edge on or near the leaves' boundary).
+//                With +multistage, also at 75 and 150 hits, before the table, previews alone at 1.5 k
+//                (a step inside a leaf with fewer hits than the table's first stage).
 //  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
 //  +linear       (with variance) linear elements: a leaf carries the linear fit of its moments where the
 //                predicted gain exceeds the noise (raise_order), and a node splits when its previews
 //                differ by more than k standard errors from what the node's own linear fit predicts
 //                for them (docs/criteria.md, "Linear elements").
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -33,6 +36,10 @@ struct Criterion {
   double neighbour_k = 0;     // variance: also split where the node's own linear fit and an edge
                               // neighbour's differ at their shared edge by more than this many
                               // standard deviations (0 = no neighbour test)
+  std::size_t step_stages = 0;  // variance+multistage: the first step_stages stages (prepended below
+  double step_k = 0;            // the configured table) test the previews alone, at this stricter k:
+                                // a step inside a leaf too dim to reach the table's first stage
+                                // (docs/criteria.md, "Steps inside a leaf")
 };
 
 // Whether a method name (as stored in a result) asks for linear elements ("+linear").
