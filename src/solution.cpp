@@ -160,6 +160,14 @@ LevelEstimate LevelFits::at(NodeId id, double s, double t, bool gradient) const 
   return level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
 }
 
+double post_split_share(const Forest& forest, const NodeStatistics& statistics, NodeId id) {
+  const NodeId child = forest.first_child(id);
+  if (child == kNoNode || forest.role(child) != Role::current || !(statistics.hits[id] > 0)) return 1;
+  double at_split = double(statistics.preview_base[id]);
+  for (int c = 0; c < 4; ++c) at_split += double(statistics.preview_base[child + c]);
+  return 1 - at_split / double(statistics.hits[id]);
+}
+
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth,
                            double kappa) {
   const Forest& forest = fits.forest;
@@ -189,6 +197,9 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
     const PolynomialFit* poly = fits.fits ? fits.fits->find(chain[j]) : nullptr;
     return poly && poly->degree > kLevelFitDegree;
   };
+  // A node split just now is no level (kMinPostSplitShare): its fit carries the split's fluctuation.
+  for (std::size_t k = 1; k < level.size(); ++k)
+    if (post_split_share(forest, fits.statistics, chain[k]) < kMinPostSplitShare) level[k] = LevelEstimate{};
   std::size_t chosen = 0;
   for (std::size_t j = 1; j < level.size(); ++j) {
     if (!level[j].usable) continue;

@@ -570,6 +570,63 @@ TEST(LevelEstimator, DarkLeavesKeepTheirZero) {
   }
 }
 
+// False splits on flat light, made at the end of a run (open-floor's seed 5 at 10^8 photons, one
+// point 14% high). 1024 leaves at depth 5 of ~3,100 hits (4 x 10^6 photons); every leaf whose
+// previews differ by the variance measure's contrast (a child's hits against the others', beyond
+// sqrt(10) of its standard deviation sqrt(3 n), confidence 0.1, weights 1) is split there, then 2.5%
+// more photons, so 1/41 of a split node's hits come after its split. The previews that became its
+// children hold the fluctuation that split it, and so does its cubic, which takes its finer terms from
+// them; Lepski's chain stopped at that cubic where it agreed with a child and the coarse levels did
+// not. Over the split nodes' children of 40 seeds (968) the chosen value at a child's centre, in the
+// child's own standard deviations from the light: with the rule the chosen level is the child itself
+// or a coarse level within kappa of it, so the worst is the child's own selected excursion, the
+// largest of ~4000 contrasts a seed (~4 sd; 4.14 measured, 3.9-4.9 on three other blocks of 40
+// seeds); without it the split node's cubic reaches 5.77 (5.7-6.5 on those blocks). Bound: 5.
+TEST(LevelEstimator, RecentFalseSplitLeavesNoFluctuation) {
+  const auto flat = [](double, double) { return 1.0; };
+  const Scene scene = unit_floor();
+  const std::uint64_t before = 4000000, after = 100000, photons = before + after;
+  double worst = 0;
+  int children = 0;
+  for (std::uint64_t seed = 71; seed < 111; ++seed) {
+    Tree tree(Forest::adaptive(1, 9, 5));
+    std::mt19937_64 rng(seed);
+    EpochTally tally;
+    tally.reset(tree.f.size());
+    shoot_density(flat, 1.0, tree.f, tally, before, rng);
+    tree.st.add(tree.f, tally);
+    std::vector<NodeId> split;
+    for (NodeId id : tree.f.current_nodes()) {
+      const NodeId child = tree.f.first_child(id);
+      double sum = 0;
+      for (int c = 0; c < 4; ++c) sum += double(tree.st.hits[child + c]);
+      bool differs = false;
+      for (int c = 0; c < 4; ++c)
+        differs |= std::abs(4 * double(tree.st.hits[child + c]) - sum) > std::sqrt(10.0 * 3 * sum);
+      if (differs) split.push_back(id);
+    }
+    for (NodeId id : split) tree.split(id, before);
+    tally.reset(tree.f.size());
+    shoot_density(flat, 1.0, tree.f, tally, after, rng);
+    tree.st.add(tree.f, tally);
+    const LevelFitTable fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, kLevelFitDegree, kLevelFitMaxDegree);
+    const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, &fits};
+    for (NodeId id : split) {
+      EXPECT_LT(post_split_share(tree.f, tree.st, id), kMinPostSplitShare);
+      for (int c = 0; c < 4; ++c) {
+        const NodeId leaf = tree.f.first_child(id) + c;
+        const Node n = tree.f.node(leaf);
+        const double s = n.s0() + 0.5 * n.size(), t = n.t0() + 0.5 * n.size();
+        const LevelEstimate chosen = choose_level(levels, leaf, s, t), own = levels.at(leaf, s, t, false);
+        worst = std::max(worst, std::abs(chosen.value[0] - 0.8) / std::sqrt(own.variance[0]));
+        ++children;
+      }
+    }
+  }
+  EXPECT_GT(children, 800);
+  EXPECT_LT(worst, 5.0);
+}
+
 // ---- the edge rule of the interpolated display (edge_display) -----------------------------------
 
 // A depth-5 grid lit by density d, its leaves valued by Lepski's choice (cubic levels) as Solution does,
