@@ -160,11 +160,12 @@ LevelEstimate LevelFits::at(NodeId id, double s, double t, bool gradient) const 
   return level_estimate(forest, statistics, id, scene, photons, watts_per_weight, s, t);
 }
 
-double post_split_share(const Forest& forest, const NodeStatistics& statistics, NodeId id) {
-  const NodeId child = forest.first_child(id);
-  if (child == kNoNode || forest.role(child) != Role::current || !(statistics.hits[id] > 0)) return 1;
+double since_split_share(const Forest& forest, const NodeStatistics& statistics, NodeId id) {
+  if (!(statistics.hits[id] > 0)) return 1;
   double at_split = double(statistics.preview_base[id]);
-  for (int c = 0; c < 4; ++c) at_split += double(statistics.preview_base[child + c]);
+  const NodeId child = forest.first_child(id);
+  if (child != kNoNode && forest.role(child) == Role::current)
+    for (int c = 0; c < 4; ++c) at_split += double(statistics.preview_base[child + c]);
   return 1 - at_split / double(statistics.hits[id]);
 }
 
@@ -197,9 +198,14 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
     const PolynomialFit* poly = fits.fits ? fits.fits->find(chain[j]) : nullptr;
     return poly && poly->degree > kLevelFitDegree;
   };
-  // A node split just now is no level (kMinPostSplitShare): its fit carries the split's fluctuation.
+  // A node split just now, and a leaf made current just now, is no level (kMinSinceSplitShare): they
+  // carry the split's fluctuation. Such a leaf is no start either; it is the value only where no
+  // coarser level is usable.
   for (std::size_t k = 1; k < level.size(); ++k)
-    if (post_split_share(forest, fits.statistics, chain[k]) < kMinPostSplitShare) level[k] = LevelEstimate{};
+    if (since_split_share(forest, fits.statistics, chain[k]) < kMinSinceSplitShare) level[k] = LevelEstimate{};
+  const LevelEstimate own = level[0];
+  if (level[0].usable && level.size() > 1 && since_split_share(forest, fits.statistics, leaf) < kMinSinceSplitShare)
+    level[0] = LevelEstimate{};
   std::size_t chosen = 0;
   for (std::size_t j = 1; j < level.size(); ++j) {
     if (!level[j].usable) continue;
@@ -215,6 +221,7 @@ LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double 
     if (!agrees) break;
     chosen = j;
   }
+  if (chosen == 0) level[0] = own;
   if (chosen_depth) *chosen_depth = forest.depth(chain[chosen]);
   if (const PolynomialFit* poly = fits.fits ? fits.fits->find(chain[chosen]) : nullptr)
     poly->gradient(s, t, level[chosen].fit.ds, level[chosen].fit.dt);

@@ -575,13 +575,15 @@ TEST(LevelEstimator, DarkLeavesKeepTheirZero) {
 // previews differ by the variance measure's contrast (a child's hits against the others', beyond
 // sqrt(10) of its standard deviation sqrt(3 n), confidence 0.1, weights 1) is split there, then 2.5%
 // more photons, so 1/41 of a split node's hits come after its split. The previews that became its
-// children hold the fluctuation that split it, and so does its cubic, which takes its finer terms from
-// them; Lepski's chain stopped at that cubic where it agreed with a child and the coarse levels did
-// not. Over the split nodes' children of 40 seeds (968) the chosen value at a child's centre, in the
-// child's own standard deviations from the light: with the rule the chosen level is the child itself
-// or a coarse level within kappa of it, so the worst is the child's own selected excursion, the
-// largest of ~4000 contrasts a seed (~4 sd; 4.14 measured, 3.9-4.9 on three other blocks of 40
-// seeds); without it the split node's cubic reaches 5.77 (5.7-6.5 on those blocks). Bound: 5.
+// children hold the fluctuation that split it (a child's own fit up to ~4 of its standard deviations
+// off), and so does its cubic, which takes its finer terms from them; Lepski's chain stopped at that
+// cubic where it agreed with a child and the coarse levels did not, or at the child itself. Over the
+// split nodes' children of 40 seeds (968), the chosen value at a child's centre in the child's own
+// standard deviations from the light: with the rule neither the child nor its parent takes part, and
+// the value is a coarse level's, which sees the fluctuation only through its finer terms (1.18
+// measured); without it 5.77 (5.7-6.5 on three other blocks of 40 seeds; 4.1-4.9 with only the
+// split node left out). Bound: 3, below what the children's own fits reach even unselected (the
+// largest of 968 normal deviates is ~3.3).
 TEST(LevelEstimator, RecentFalseSplitLeavesNoFluctuation) {
   const auto flat = [](double, double) { return 1.0; };
   const Scene scene = unit_floor();
@@ -612,7 +614,7 @@ TEST(LevelEstimator, RecentFalseSplitLeavesNoFluctuation) {
     const LevelFitTable fits = fit_levels(tree.f, tree.st, scene, photons, 1.0, kLevelFitDegree, kLevelFitMaxDegree);
     const LevelFits levels{tree.f, tree.st, scene, photons, 1.0, &fits};
     for (NodeId id : split) {
-      EXPECT_LT(post_split_share(tree.f, tree.st, id), kMinPostSplitShare);
+      EXPECT_LT(since_split_share(tree.f, tree.st, id), kMinSinceSplitShare);
       for (int c = 0; c < 4; ++c) {
         const NodeId leaf = tree.f.first_child(id) + c;
         const Node n = tree.f.node(leaf);
@@ -624,7 +626,7 @@ TEST(LevelEstimator, RecentFalseSplitLeavesNoFluctuation) {
     }
   }
   EXPECT_GT(children, 800);
-  EXPECT_LT(worst, 5.0);
+  EXPECT_LT(worst, 3.0);
 }
 
 // ---- the edge rule of the interpolated display (edge_display) -----------------------------------

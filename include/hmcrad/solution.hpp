@@ -102,17 +102,19 @@ struct LevelFits {
 };
 LevelEstimate choose_level(const LevelFits& fits, NodeId leaf, double s, double t, int* chosen_depth = nullptr,
                            double kappa = kLepskiKappa);
-// A split node whose hits since its split are below this share of its hits is no level of the chain
-// (neither a candidate nor compared against). The split rule splits a node where its previews differ,
-// so the previews it makes its children hold the fluctuation that decided the split; just after it
-// they hold little else, and the node's fit takes its finer terms from them: off by that fluctuation
-// at their centres and noisier there than a child's own fit, it agreed with the child, the precise
-// coarse levels disagreed with it, and the chain stopped at it (open-floor, seed 5 at 10^8 photons: a
-// node split after 97.4% of its hits read 14% high; docs/criteria.md, "Recent splits").
-inline constexpr double kMinPostSplitShare = 0.1;
-// The share of a split node's hits that came after its split: 1 - (its hits when it was split) / hits,
-// those being its preview_base plus its children's (each child's hits when it became current).
-double post_split_share(const Forest& forest, const NodeStatistics& statistics, NodeId id);
+// A node whose hits since the split that made it what it is fall below this share of its hits is no
+// level of the chain: a split node (since its own split) is neither a candidate nor compared against,
+// a leaf (since its parent's split made it current) is not the chain's start, and is the value only
+// where no coarser level is usable. The split rule splits a node where its previews differ, so the
+// previews it makes its children hold the fluctuation that decided the split; just after it they hold
+// little else, and the node's fit takes its finer terms from them: off by that fluctuation at their
+// centres and noisier there than a child's own fit, it agreed with the child, the precise coarse
+// levels disagreed with it, and the chain stopped at it (open-floor, seed 5 at 10^8 photons: a node
+// split after 97.4% of its hits read 14% high; docs/criteria.md, "Recent splits in the chain").
+inline constexpr double kMinSinceSplitShare = 0.1;
+// That share: 1 - (the node's hits at that split) / hits. A leaf's are its preview_base (its hits when
+// it became current); a split node's its preview_base plus its children's. 1 for a node without hits.
+double since_split_share(const Forest& forest, const NodeStatistics& statistics, NodeId id);
 // The same with the linear fits alone.
 LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistics, NodeId leaf,
                            const Scene& scene, std::uint64_t photons, double watts_per_weight, double s,
