@@ -4,6 +4,10 @@
 #define OMPI_SKIP_MPICXX 1
 #define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
+#include <dirent.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <chrono>
@@ -92,7 +96,38 @@ Comm::~Comm() {
   int finalised = 0;
   if (!owns_mpi_) return;
   MPI_Finalized(&finalised);
-  if (!finalised) MPI_Finalize();
+  if (finalised) return;
+  // Open MPI's MPI_Finalize tells the launcher's PMIx server over a loopback TCP socket that this
+  // process leaves: first one-way messages (its event registrations withdrawn), then a request it
+  // waits on. PMIx sets no TCP_NODELAY on that socket, so Nagle's algorithm holds the request back
+  // until the server acknowledges the one-way message, which Linux delays by 40 ms: MPI_Finalize took
+  // 50-60 ms on any rank count, 5-14 ms without Nagle (docs/performance.md, "The root's end,
+  // accounted"). A job pays it once in its serial end; nothing else of MPI's is changed by it.
+  disable_nagle_on_tcp_sockets();
+  MPI_Finalize();
+}
+
+int Comm::disable_nagle_on_tcp_sockets() {
+  DIR* dir = opendir("/proc/self/fd");
+  if (!dir) return 0;  // no /proc: MPI_Finalize is only slower
+  int changed = 0;
+  const int own = dirfd(dir);
+  for (const dirent* e; (e = readdir(dir));) {
+    if (e->d_name[0] < '0' || e->d_name[0] > '9') continue;
+    const int fd = std::atoi(e->d_name);
+    int type = 0;
+    socklen_t length = sizeof type;
+    if (fd == own || getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &length) != 0 || type != SOCK_STREAM) continue;
+    sockaddr_storage address{};
+    length = sizeof address;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) != 0 ||
+        (address.ss_family != AF_INET && address.ss_family != AF_INET6))
+      continue;  // a Unix-domain stream socket has no Nagle
+    const int on = 1;
+    if (setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &on, sizeof on) == 0) ++changed;
+  }
+  closedir(dir);
+  return changed;
 }
 
 std::uint64_t Comm::fetch_add_counter(int c, std::uint64_t n) const {

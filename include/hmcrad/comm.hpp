@@ -71,6 +71,11 @@ class Comm {
   // Ends every rank of the job with this exit code (for errors only one rank saw).
   [[noreturn]] void abort(int code) const;
 
+  // Turns off Nagle's algorithm (TCP_NODELAY) on every TCP socket this process has open; returns how
+  // many. MPI_Finalize calls it first (see the destructor): PMIx's client socket to the launcher leaves
+  // it on. Other descriptors (files, pipes, other sockets) are left alone.
+  static int disable_nagle_on_tcp_sockets();
+
  private:
   int rank_ = 0, size_ = 1, node_size_ = 1;
   bool owns_mpi_ = false;  // this object initialised MPI, so it finalises it
