@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "hmcrad/io/checksum.hpp"
 #include "hmcrad/io/h5.hpp"
 #include "hmcrad/io/ply.hpp"
 #include "hmcrad/probe.hpp"
@@ -344,6 +345,52 @@ TEST_F(ProbeExportTest, TheDisplaySolutionDoesNotDependOnTheThreadCount) {
   }
   ASSERT_FALSE(mesh[0].empty());
   EXPECT_EQ(mesh[0], mesh[1]);
+}
+
+// Dataset `name` of `group` read as T, as bytes (NaN corners compare equal to themselves).
+template <class T> std::vector<unsigned char> dataset_bytes(const h5::Group& group, const std::string& name) {
+  const std::vector<T> values = group.read<T>(name);
+  const auto* p = reinterpret_cast<const unsigned char*>(values.data());
+  return std::vector<unsigned char>(p, p + values.size() * sizeof(T));
+}
+
+// The results file's columns are built on the job's threads too (/forest's and /leaves' rows, /mesh's
+// patches, in blocks of 256 rows or 4 patches): every dataset of those groups is the same bytes on 1
+// and 3 threads.
+TEST_F(ProbeExportTest, TheResultsColumnsDoNotDependOnTheThreadCount) {
+  const RunFile file = read_run_file(path("scene1.h5"));
+  ASSERT_GT(file.state.forest.size(), 3 * 256u) << "several blocks of node rows";
+  ASSERT_GT(file.state.forest.current_count(), 2 * 256u) << "several blocks of leaf rows";
+  ASSERT_GT(file.scene.patches.size(), 2 * 4u) << "several blocks of patches";
+  using Bytes = std::vector<unsigned char>;
+  std::vector<std::vector<Bytes>> columns;
+  for (int threads : {1, 3}) {
+    const std::string out = path("scene1-columns" + std::to_string(threads) + ".h5");
+    write_run_file(out, false, file.scene, file.meta, file.state, threads);
+    verify_checksum(out);
+    const h5::Group f = h5::open_file(out);
+    const h5::Group forest = f.open_group("forest"), leaves = f.open_group("leaves"), mesh = f.open_group("mesh");
+    std::vector<Bytes> c;
+    for (const char* n : {"parent", "first_child", "patch"}) c.push_back(dataset_bytes<std::int32_t>(forest, n));
+    for (const char* n : {"depth", "role", "cell"}) c.push_back(dataset_bytes<std::uint8_t>(forest, n));
+    for (const char* n : {"ix", "iy", "next_stage"}) c.push_back(dataset_bytes<std::uint32_t>(forest, n));
+    for (const char* n : {"start_photon", "hits", "preview_base"}) c.push_back(dataset_bytes<std::uint64_t>(forest, n));
+    for (const char* n : {"weight", "weight_sq", "moment1", "moment2"}) c.push_back(dataset_bytes<double>(forest, n));
+    for (const char* n : {"node", "patch"}) c.push_back(dataset_bytes<std::int32_t>(leaves, n));
+    for (const char* n : {"depth", "cell"}) c.push_back(dataset_bytes<std::uint8_t>(leaves, n));
+    c.push_back(dataset_bytes<std::uint64_t>(leaves, "hits"));
+    for (const char* n : {"bounds", "corners", "weight", "irradiance", "irradiance_stderr", "radiosity", "radiosity_stderr"})
+      c.push_back(dataset_bytes<double>(leaves, n));
+    for (const char* n : {"vertices", "irradiance", "radiosity"}) c.push_back(dataset_bytes<double>(mesh, n));
+    c.push_back(dataset_bytes<std::uint32_t>(mesh, "triangles"));
+    for (const char* n : {"patch", "leaf"}) c.push_back(dataset_bytes<std::int32_t>(mesh, n));
+    columns.push_back(std::move(c));
+  }
+  ASSERT_EQ(columns[0].size(), columns[1].size());
+  for (std::size_t k = 0; k < columns[0].size(); ++k) {
+    EXPECT_FALSE(columns[0][k].empty()) << "dataset " << k;
+    EXPECT_EQ(columns[0][k], columns[1][k]) << "dataset " << k << " differs between 1 and 3 threads";
+  }
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "hmcrad/fault.hpp"
 #include "hmcrad/io/checksum.hpp"
 #include "hmcrad/io/h5.hpp"
+#include "hmcrad/parallel.hpp"
 #include "hmcrad/provenance.hpp"
 #include "hmcrad/settings.hpp"
 #include "hmcrad/solution.hpp"
@@ -55,20 +56,6 @@ Rgb node_irradiance_stderr(const Node& node, const Rgb& weight, const Rgb& weigh
 
 namespace {
 
-template <class T, class F> std::vector<T> column(const std::vector<Node>& nodes, F f) {
-  std::vector<T> out;
-  out.reserve(nodes.size());
-  for (const Node& n : nodes) out.push_back(static_cast<T>(f(n)));
-  return out;
-}
-
-std::vector<double> flatten(const std::vector<Rgb>& values) {
-  std::vector<double> out;
-  out.reserve(values.size() * kChannels);
-  for (const Rgb& v : values) out.insert(out.end(), v.c.begin(), v.c.end());
-  return out;
-}
-
 std::vector<Rgb> unflatten(const std::vector<double>& values) {
   std::vector<Rgb> out(values.size() / kChannels);
   for (std::size_t i = 0; i < out.size(); ++i)
@@ -76,25 +63,56 @@ std::vector<Rgb> unflatten(const std::vector<double>& values) {
   return out;
 }
 
-// The structure's arrays and the statistics' arrays side by side in one group, one row per node.
-void write_forest(const h5::Group& g, const Forest& forest, const NodeStatistics& st) {
-  const std::vector<Node> nodes = forest.nodes();
+// Rows (patches for /mesh) per block of the results' column builds (parallel_for): enough work per
+// block that taking one is rare, few enough blocks that the threads even out.
+constexpr std::size_t kRowBlock = 256, kPatchBlock = 4;
+
+// Three values a row, filled on `threads` threads.
+std::vector<double> flatten(const std::vector<Rgb>& values, int threads) {
+  std::vector<double> out(values.size() * kChannels);
+  parallel_for(values.size(), threads, [&](std::size_t i) {
+    for (int c = 0; c < kChannels; ++c) out[i * kChannels + std::size_t(c)] = values[i][c];
+  }, kRowBlock);
+  return out;
+}
+
+// The structure's arrays and the statistics' arrays side by side in one group, one row per node. The
+// columns are built on `threads` threads (each row its own slots, so the bytes do not depend on how
+// many); HDF5 is called from this thread only.
+void write_forest(const h5::Group& g, const Forest& forest, const NodeStatistics& st, int threads) {
+  const std::size_t n = forest.size();
+  std::vector<std::int32_t> parent(n), first_child(n), patch(n);
+  std::vector<std::uint8_t> depth(n), role(n), cell(n);
+  std::vector<std::uint32_t> ix(n), iy(n);
+  std::vector<std::uint64_t> start(n);
+  parallel_for(n, threads, [&](std::size_t i) {
+    const Node node = forest.node(NodeId(i));
+    parent[i] = node.parent;
+    first_child[i] = node.first_child;
+    patch[i] = node.patch;
+    depth[i] = node.depth;
+    role[i] = std::uint8_t(node.role);
+    cell[i] = std::uint8_t(node.cell);
+    ix[i] = node.ix;
+    iy[i] = node.iy;
+    start[i] = node.start_photon;
+  }, kRowBlock);
   g.set_attr("patch_count", std::int64_t(forest.patch_count()));
   g.set_attr("max_depth", std::int64_t(forest.max_depth()));
-  g.write("parent", column<std::int32_t>(nodes, [](const Node& n) { return n.parent; }));
-  g.write("first_child", column<std::int32_t>(nodes, [](const Node& n) { return n.first_child; }));
-  g.write("patch", column<std::int32_t>(nodes, [](const Node& n) { return n.patch; }));
-  g.write("depth", column<std::uint8_t>(nodes, [](const Node& n) { return n.depth; }));
-  g.write("role", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.role); }));
-  g.write("cell", column<std::uint8_t>(nodes, [](const Node& n) { return std::uint8_t(n.cell); }));
-  g.write("ix", column<std::uint32_t>(nodes, [](const Node& n) { return n.ix; }));
-  g.write("iy", column<std::uint32_t>(nodes, [](const Node& n) { return n.iy; }));
-  g.write("start_photon", column<std::uint64_t>(nodes, [](const Node& n) { return n.start_photon; }));
+  g.write("parent", parent);
+  g.write("first_child", first_child);
+  g.write("patch", patch);
+  g.write("depth", depth);
+  g.write("role", role);
+  g.write("cell", cell);
+  g.write("ix", ix);
+  g.write("iy", iy);
+  g.write("start_photon", start);
   g.write("hits", st.hits);
-  g.write("weight", flatten(st.weight), kChannels);
-  g.write("weight_sq", flatten(st.weight_sq), kChannels);
-  g.write("moment1", flatten(st.moment1), kChannels);
-  g.write("moment2", flatten(st.moment2), kChannels);
+  g.write("weight", flatten(st.weight, threads), kChannels);
+  g.write("weight_sq", flatten(st.weight_sq, threads), kChannels);
+  g.write("moment1", flatten(st.moment1, threads), kChannels);
+  g.write("moment2", flatten(st.moment2, threads), kChannels);
   g.write("preview_base", st.preview_base);
   g.write("next_stage", st.next_stage);
 }
@@ -223,6 +241,7 @@ void write_spheres(const h5::Group& g, const Scene& scene) {
 // The program's own interpolated solution (what `export --interpolate` writes and `render --interpolate`
 // shows): per patch its T-vertex-free triangulation, vertices shared by the triangles that meet there,
 // each vertex valued by the Solution's interpolation. Results only: a checkpoint is for resuming.
+// Patch p's vertices and triangles follow patch p-1's; each patch fills its own rows, on `threads` threads.
 void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
   // A copy: the writer's inputs stay const.
   const Solution solution(RunFile{"", false, scene, meta, state}, Estimator::levels, threads);
@@ -231,31 +250,45 @@ void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, con
     std::int32_t row = 0;
     for (NodeId id : state.forest.current_nodes()) leaf_row[std::size_t(id)] = row++;  // write_leaves' order
   }
-  std::vector<Vec3> vertices;
-  std::vector<Rgb> irradiance, radiosity;
-  std::vector<std::uint32_t> triangles;
-  std::vector<std::int32_t> patch_of, leaf_of;
-  for (int p = 0; p < int(scene.patches.size()); ++p) {
-    const Patch& patch = scene.patches[std::size_t(p)];
-    const PatchTriangulation& tri = solution.triangulation(p);
-    const std::vector<NodeId> nodes = patch_leaf_nodes(state.forest, p);
-    const auto base = static_cast<std::uint32_t>(vertices.size());
-    for (const TriVertex& v : tri.vertices()) {
-      vertices.push_back(patch.shape.point(v.s, v.t));
-      irradiance.push_back(v.value);
-      radiosity.push_back(patch.reflectance * v.value);
-    }
-    for (const Triangle& t : tri.triangles()) {
-      triangles.insert(triangles.end(), {base + t.v[0], base + t.v[1], base + t.v[2]});
-      patch_of.push_back(p);
-      leaf_of.push_back(leaf_row[std::size_t(nodes.at(t.owner))]);
-    }
+  const std::size_t patches = scene.patches.size();
+  std::vector<std::size_t> first_vertex(patches + 1, 0), first_triangle(patches + 1, 0);
+  for (std::size_t p = 0; p < patches; ++p) {
+    first_vertex[p + 1] = first_vertex[p] + solution.triangulation(int(p)).vertices().size();
+    first_triangle[p + 1] = first_triangle[p] + solution.triangulation(int(p)).triangles().size();
   }
-  g.write("vertices", vec3_column(vertices), 3);
+  const std::size_t vertex_count = first_vertex[patches], triangle_count = first_triangle[patches];
+  std::vector<double> vertices(3 * vertex_count), irradiance(kChannels * vertex_count), radiosity(kChannels * vertex_count);
+  std::vector<std::uint32_t> triangles(3 * triangle_count);
+  std::vector<std::int32_t> patch_of(triangle_count), leaf_of(triangle_count);
+  parallel_for(patches, threads, [&](std::size_t p) {
+    const Patch& patch = scene.patches[p];
+    const PatchTriangulation& tri = solution.triangulation(int(p));
+    const std::vector<NodeId> nodes = patch_leaf_nodes(state.forest, int(p));
+    const auto base = static_cast<std::uint32_t>(first_vertex[p]);
+    for (std::size_t k = 0; k < tri.vertices().size(); ++k) {
+      const TriVertex& v = tri.vertices()[k];
+      const std::size_t row = first_vertex[p] + k;
+      const Vec3 x = patch.shape.point(v.s, v.t);
+      const Rgb radiance = patch.reflectance * v.value;
+      vertices[3 * row] = x.x, vertices[3 * row + 1] = x.y, vertices[3 * row + 2] = x.z;
+      for (int c = 0; c < kChannels; ++c) {
+        irradiance[kChannels * row + std::size_t(c)] = v.value[c];
+        radiosity[kChannels * row + std::size_t(c)] = radiance[c];
+      }
+    }
+    for (std::size_t k = 0; k < tri.triangles().size(); ++k) {
+      const Triangle& t = tri.triangles()[k];
+      const std::size_t row = first_triangle[p] + k;
+      for (int c = 0; c < 3; ++c) triangles[3 * row + std::size_t(c)] = base + t.v[c];
+      patch_of[row] = std::int32_t(p);
+      leaf_of[row] = leaf_row[std::size_t(nodes.at(t.owner))];
+    }
+  }, kPatchBlock);
+  g.write("vertices", vertices, 3);
   g.set_units("vertices", "m");
-  g.write("irradiance", flatten(irradiance), kChannels);
+  g.write("irradiance", irradiance, kChannels);
   g.set_units("irradiance", "W/m^2");
-  g.write("radiosity", flatten(radiosity), kChannels);
+  g.write("radiosity", radiosity, kChannels);
   g.set_units("radiosity", "W/m^2");
   g.write("triangles", triangles, 3);
   g.write("patch", patch_of);
@@ -263,14 +296,11 @@ void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, con
   g.set_attr("estimator", estimator_description(solution.estimator()));
 }
 
-// Four rows per leaf; a triangular leaf leaves the fourth NaN.
-void append_corners(std::vector<double>& out, const Node& n, const Shape& shape) {
+// Four rows of three at `out` per leaf; a triangular leaf leaves the fourth NaN.
+void append_corners(double* out, const Node& n, const Shape& shape) {
   const std::vector<Vec3> corners = leaf_corners(n, shape);
-  for (const Vec3& p : corners) out.insert(out.end(), {p.x, p.y, p.z});
-  if (corners.size() == 3) {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    out.insert(out.end(), {nan, nan, nan});
-  }
+  std::fill(out, out + 12, std::numeric_limits<double>::quiet_NaN());
+  for (const Vec3& p : corners) *out++ = p.x, *out++ = p.y, *out++ = p.z;
 }
 
 // One tree per patch, each root the patch's shape: a file edited by hand (or a scene text that does not
@@ -287,46 +317,59 @@ void check_forest_shapes(const std::string& path, const Scene& scene, const Fore
   }
 }
 
-void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state) {
+// One row per current node, in id order; the rows are built on `threads` threads.
+void write_leaves(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
   const NodeStatistics& st = state.statistics;
-  std::vector<Node> leaves;
-  std::vector<std::int32_t> ids;
-  std::vector<std::uint64_t> hits;
-  std::vector<Rgb> weight, irradiance, irradiance_stderr, radiosity, radiosity_stderr;
-  for (NodeId id : state.forest.current_nodes()) {
-    const Node n = state.forest.node(id);
-    const Rgb& rho = scene.patches[n.patch].reflectance;
-    leaves.push_back(n);
-    ids.push_back(id);
-    hits.push_back(st.hits[id]);
-    weight.push_back(st.weight[id]);
-    irradiance.push_back(node_irradiance(n, st.weight[id], scene, state.photons_done, meta.watts_per_weight));
-    irradiance_stderr.push_back(
-        node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, state.photons_done, meta.watts_per_weight));
-    radiosity.push_back(rho * irradiance.back());
-    radiosity_stderr.push_back(rho * irradiance_stderr.back());
-  }
-  g.write("node", ids);
-  g.write("patch", column<std::int32_t>(leaves, [](const Node& n) { return n.patch; }));
-  g.write("depth", column<std::uint8_t>(leaves, [](const Node& n) { return n.depth; }));
-  std::vector<double> bounds;
-  for (const Node& n : leaves) bounds.insert(bounds.end(), {n.s0(), n.t0(), n.s0() + n.size(), n.t0() + n.size()});
+  const std::vector<NodeId> ids = state.forest.current_nodes();
+  const std::size_t n = ids.size();
+  std::vector<std::int32_t> patch(n);
+  std::vector<std::uint8_t> depth(n), cell(n);
+  std::vector<std::uint64_t> hits(n);
+  std::vector<double> bounds(4 * n), corners(12 * n), weight(kChannels * n), irradiance(kChannels * n),
+      irradiance_stderr(kChannels * n), radiosity(kChannels * n), radiosity_stderr(kChannels * n);
+  parallel_for(n, threads, [&](std::size_t i) {
+    const NodeId id = ids[i];
+    const Node node = state.forest.node(id);
+    const Shape& shape = scene.patches[node.patch].shape;
+    const Rgb& rho = scene.patches[node.patch].reflectance;
+    patch[i] = node.patch;
+    depth[i] = node.depth;
+    cell[i] = std::uint8_t(node.cell);
+    hits[i] = st.hits[id];
+    const double s0 = node.s0(), t0 = node.t0();
+    const double box[4] = {s0, t0, s0 + node.size(), t0 + node.size()};
+    std::copy(box, box + 4, bounds.begin() + std::ptrdiff_t(4 * i));
+    append_corners(corners.data() + 12 * i, node, shape);
+    const Rgb e = node_irradiance(node, st.weight[id], scene, state.photons_done, meta.watts_per_weight);
+    const Rgb e_err =
+        node_irradiance_stderr(node, st.weight[id], st.weight_sq[id], scene, state.photons_done, meta.watts_per_weight);
+    const Rgb b = rho * e, b_err = rho * e_err;
+    for (int c = 0; c < kChannels; ++c) {
+      const std::size_t k = kChannels * i + std::size_t(c);
+      weight[k] = st.weight[id][c];
+      irradiance[k] = e[c];
+      irradiance_stderr[k] = e_err[c];
+      radiosity[k] = b[c];
+      radiosity_stderr[k] = b_err[c];
+    }
+  }, kRowBlock);
+  g.write("node", std::vector<std::int32_t>(ids.begin(), ids.end()));
+  g.write("patch", patch);
+  g.write("depth", depth);
   g.write("bounds", bounds, 4);
   g.set_units("bounds", "1");
-  std::vector<double> corners;
-  for (const Node& n : leaves) append_corners(corners, n, scene.patches[n.patch].shape);
   g.write("corners", corners, 3);  // (4 L, 3): leaf i's corners are rows 4i .. 4i+3
   g.set_units("corners", "m");
   // The leaf's shape within its bounds (docs/results-format.md): 0 the square, 1 the triangle with corners
   // (s0,t0) (s1,t0) (s0,t1), 2 the triangle with corners (s1,t1) (s0,t1) (s1,t0).
-  g.write("cell", column<std::uint8_t>(leaves, [](const Node& n) { return std::uint8_t(n.cell); }));
+  g.write("cell", cell);
   g.write("hits", hits);
-  g.write("weight", flatten(weight), kChannels);
+  g.write("weight", weight, kChannels);
   g.set_units("weight", "1");
-  g.write("irradiance", flatten(irradiance), kChannels);
-  g.write("irradiance_stderr", flatten(irradiance_stderr), kChannels);
-  g.write("radiosity", flatten(radiosity), kChannels);
-  g.write("radiosity_stderr", flatten(radiosity_stderr), kChannels);
+  g.write("irradiance", irradiance, kChannels);
+  g.write("irradiance_stderr", irradiance_stderr, kChannels);
+  g.write("radiosity", radiosity, kChannels);
+  g.write("radiosity_stderr", radiosity_stderr, kChannels);
   for (const char* name : {"irradiance", "irradiance_stderr", "radiosity", "radiosity_stderr"}) g.set_units(name, "W/m^2");
 }
 
@@ -456,8 +499,8 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   write_patches(f.create_group("patches"), scene);
   write_lights(f.create_group("lights"), scene);
   write_spheres(f.create_group("spheres"), scene);
-  write_forest(f.create_group("forest"), state.forest, state.statistics);
-  write_leaves(f.create_group("leaves"), scene, meta, state);
+  write_forest(f.create_group("forest"), state.forest, state.statistics, threads);
+  write_leaves(f.create_group("leaves"), scene, meta, state, threads);
   if (!checkpoint) write_mesh(f.create_group("mesh"), scene, meta, state, threads);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
