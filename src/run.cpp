@@ -277,6 +277,13 @@ struct Loop {
     }
     progress.finish(state.photons_done, state.forest.current_count());
     timeline.last_epoch = Timeline::now();
+    // The epochs' buffers go back to the heap before the result is written, whose allocations then
+    // reuse their pages, touched already, instead of fresh ones (in this VM about 1 ms a fresh MB: the
+    // root's end of a 1-rank office run 0.34 -> 0.30 s, docs/performance.md "The root's end, accounted").
+    ahead.join();
+    std::vector<std::vector<Hit>>().swap(ahead.hits);
+    tally = EpochTally();
+    std::vector<EpochTally>().swap(thread_tallies);
     const std::vector<std::uint64_t> per_rank = comm.gather(traced);
     std::vector<std::vector<std::uint64_t>> times;
     for (std::uint64_t t : {timeline.entered, timeline.ready, timeline.first_epoch, timeline.last_epoch})
@@ -666,6 +673,22 @@ void advise_huge_pages() {
   if (top <= start) return;
   // Advice only: a kernel without transparent huge pages refuses it, and the heap works as before.
   if (madvise(reinterpret_cast<void*>(start), top - start, MADV_HUGEPAGE) == 0) from = top;
+}
+
+void advise_thread_heap_huge_pages() {
+  // glibc's arenas other than the main one are heaps of HEAP_MAX_SIZE (2 x the largest mmap threshold,
+  // 64 MB on 64-bit), each aligned to its size, reserved whole and made usable as the arena grows; a
+  // new thread takes a free arena or makes one. Advice only: where the block is not in such a heap
+  // (the main thread's, or another allocator's) the range is the main heap's or unmapped, and the call
+  // changes nothing that holds values.
+  constexpr std::uintptr_t kArenaHeap = std::uintptr_t(64) << 20;
+  void* probe = std::malloc(1);
+  if (!probe) return;
+  const auto at = reinterpret_cast<std::uintptr_t>(probe);
+  std::free(probe);
+  const auto brk_top = reinterpret_cast<std::uintptr_t>(sbrk(0));
+  if (at < brk_top) return;  // the main heap (below the program break): keep_freed_memory advises it
+  madvise(reinterpret_cast<void*>(at & ~(kArenaHeap - 1)), kArenaHeap, MADV_HUGEPAGE);
 }
 
 void install_stop_handlers() {

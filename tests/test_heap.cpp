@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "hmcrad/run.hpp"
 
@@ -65,6 +66,27 @@ TEST(Heap, WhatAnEpochGrowsBeyondTheFirstRegionIsAdvisedOnceAnEpoch) {
   hmcrad::advise_huge_pages();
   const std::string flags = vm_flags_of(past_first_advice);
   ASSERT_NE(flags, "") << "no mapping holds the block";
+  if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
+    EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
+  else
+    EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
+}
+
+// A worker thread of parallel_for allocates from its own glibc arena, not the main heap: the display
+// solution's fits at the end of a run. advise_thread_heap_huge_pages, which each worker calls first,
+// marks that arena's heap for huge pages; without it the arena's mapping has no "hg" flag and its
+// memory faults in 4 kB at a time.
+TEST(Heap, AWorkerThreadsArenaIsAdvisedForHugePages) {
+  hmcrad::keep_freed_memory();
+  std::string flags;
+  std::thread worker([&] {
+    hmcrad::advise_thread_heap_huge_pages();
+    constexpr std::size_t kSize = std::size_t(8) << 20;  // under the mmap threshold: in the arena
+    std::unique_ptr<char, decltype(&std::free)> block(static_cast<char*>(std::malloc(kSize)), &std::free);
+    if (block) flags = vm_flags_of(block.get() + kSize / 2);
+  });
+  worker.join();
+  ASSERT_FALSE(flags.empty()) << "no mapping in /proc/self/smaps holds the worker's block";
   if (std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
     EXPECT_NE((flags + " ").find(" hg "), std::string::npos) << flags;
   else

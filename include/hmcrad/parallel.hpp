@@ -14,6 +14,8 @@
 
 namespace hmcrad {
 
+void advise_thread_heap_huge_pages();  // run.hpp: the worker's own heap faults in 2 MB at a time
+
 // Calls body(i) once for every i in [0, n), on up to `threads` threads (the caller's among them; 1 or
 // less: the caller alone, in order). Items are taken in blocks of `block` from a shared counter, so
 // threads that finish early take more. The workers run under the caller's floating-point mode (MXCSR:
@@ -49,6 +51,7 @@ void parallel_for(std::size_t n, int threads, Body&& body, std::size_t block = 6
   for (std::size_t k = 1; k < workers; ++k)
     pool.emplace_back([&] {
       _mm_setcsr(mxcsr);
+      advise_thread_heap_huge_pages();
       work();
     });
   work();

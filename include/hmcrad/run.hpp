@@ -112,6 +112,10 @@ void keep_freed_memory();
 // Asks for transparent huge pages on the heap grown since the last call (close_epoch calls it once
 // an epoch): fresh memory then costs one page fault per 2 MB instead of one per 4 kB.
 void advise_huge_pages();
+// The same for the calling thread's own glibc arena (a thread other than the main one allocates from
+// a heap of its own, mapped 64 MB at a time): parallel_for's workers call it, so that what they
+// allocate at the end of a run (the display solution's fits) faults in 2 MB at a time.
+void advise_thread_heap_huge_pages();
 
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".
 std::string default_checkpoint_path(const std::string& out);
