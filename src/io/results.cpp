@@ -271,11 +271,11 @@ void write_mesh(const h5::Group& g, const Scene& scene, const Solution& solution
       const TriVertex& v = tri.vertices()[k];
       const std::size_t row = first_vertex[p] + k;
       const Vec3 x = patch.shape.point(v.s, v.t);
-      const Rgb radiance = patch.reflectance * v.value;
+      const Rgb b = patch.reflectance * v.value;  // radiosity B = rho E
       vertices[3 * row] = x.x, vertices[3 * row + 1] = x.y, vertices[3 * row + 2] = x.z;
       for (int c = 0; c < kChannels; ++c) {
         irradiance[kChannels * row + std::size_t(c)] = v.value[c];
-        radiosity[kChannels * row + std::size_t(c)] = radiance[c];
+        radiosity[kChannels * row + std::size_t(c)] = b[c];
       }
     }
     for (std::size_t k = 0; k < tri.triangles().size(); ++k) {
@@ -478,10 +478,6 @@ void check_mesh_files(const std::string& path, const std::string& recorded, cons
                      "); restore the scene and mesh files the run used");
 }
 
-// The display solution of a result (a checkpoint has none), built on `threads` threads. With more
-// than one, it is built on a thread of its own while the caller writes the other groups (HDF5 is
-// called from one thread only), so their serial HDF5 calls overlap its parallel work; the thread
-// runs under the caller's floating-point mode, so the solution is the same bits either way.
 // A thread joined when it goes out of scope (an exception on the way out included).
 struct Joined {
   std::thread thread;
@@ -493,6 +489,10 @@ struct Joined {
   }
 };
 
+// The display solution of a result (a checkpoint has none), built on `threads` threads. With more
+// than one, it is built on a thread of its own while the caller writes the other groups (HDF5 is
+// called from one thread only), so their serial HDF5 calls overlap its parallel work; the thread
+// runs under the caller's floating-point mode, so the solution is the same bits either way.
 class DisplaySolution {
  public:
   DisplaySolution(bool wanted, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
