@@ -5,11 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
-#include <memory>
-#include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/fault.hpp"
@@ -17,7 +14,6 @@
 #include "hmcrad/io/h5.hpp"
 #include "hmcrad/parallel.hpp"
 #include "hmcrad/provenance.hpp"
-#include "hmcrad/run.hpp"
 #include "hmcrad/settings.hpp"
 #include "hmcrad/solution.hpp"
 #include "hmcrad/version.hpp"
@@ -246,7 +242,9 @@ void write_spheres(const h5::Group& g, const Scene& scene) {
 // shows): per patch its T-vertex-free triangulation, vertices shared by the triangles that meet there,
 // each vertex valued by the Solution's interpolation. Results only: a checkpoint is for resuming.
 // Patch p's vertices and triangles follow patch p-1's; each patch fills its own rows, on `threads` threads.
-void write_mesh(const h5::Group& g, const Scene& scene, const Solution& solution, const RunState& state, int threads) {
+void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
+  // A copy: the writer's inputs stay const.
+  const Solution solution(RunFile{"", false, scene, meta, state}, Estimator::levels, threads);
   std::vector<std::int32_t> leaf_row(state.forest.size(), -1);
   {
     std::int32_t row = 0;
@@ -478,62 +476,8 @@ void check_mesh_files(const std::string& path, const std::string& recorded, cons
                      "); restore the scene and mesh files the run used");
 }
 
-// A thread joined when it goes out of scope (an exception on the way out included).
-struct Joined {
-  std::thread thread;
-  Joined() = default;
-  Joined(const Joined&) = delete;
-  Joined& operator=(const Joined&) = delete;
-  ~Joined() {
-    if (thread.joinable()) thread.join();
-  }
-};
-
-// The display solution of a result (a checkpoint has none), built on `threads` threads. With more
-// than one, it is built on a thread of its own while the caller writes the other groups (HDF5 is
-// called from one thread only), so their serial HDF5 calls overlap its parallel work; the thread
-// runs under the caller's floating-point mode, so the solution is the same bits either way.
-class DisplaySolution {
- public:
-  DisplaySolution(bool wanted, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
-    if (!wanted) return;
-    // A copy: the writer's inputs stay const.
-    const auto build = [&, threads] { solution_.emplace(RunFile{"", false, scene, meta, state}, Estimator::levels, threads); };
-    if (threads <= 1) {
-      build();
-      return;
-    }
-    builder_ = std::thread([this, build, mxcsr = _mm_getcsr()] {
-      _mm_setcsr(mxcsr);
-      advise_thread_heap_huge_pages();
-      try {
-        build();
-      } catch (...) {
-        error_ = std::current_exception();
-      }
-    });
-  }
-  ~DisplaySolution() { wait(); }  // a write that failed first still waits for the thread
-  DisplaySolution(const DisplaySolution&) = delete;
-  DisplaySolution& operator=(const DisplaySolution&) = delete;
-
-  const Solution& get() {
-    wait();
-    if (error_) std::rethrow_exception(error_);
-    return *solution_;
-  }
-
- private:
-  void wait() {
-    if (builder_.joinable()) builder_.join();
-  }
-  std::optional<Solution> solution_;
-  std::exception_ptr error_;
-  std::thread builder_;
-};
-
 void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, const RunMeta& meta,
-                    const RunState& state, int threads, DisplaySolution& solution) {
+                    const RunState& state, int threads) {
   f.set_attr("filetype", std::string(checkpoint ? kCheckpointFileType : kResultFileType));
   f.set_attr("format_version", kFormatVersion);
 
@@ -557,7 +501,7 @@ void write_contents(const h5::Group& f, bool checkpoint, const Scene& scene, con
   write_spheres(f.create_group("spheres"), scene);
   write_forest(f.create_group("forest"), state.forest, state.statistics, threads);
   write_leaves(f.create_group("leaves"), scene, meta, state, threads);
-  if (!checkpoint) write_mesh(f.create_group("mesh"), scene, solution.get(), state, threads);
+  if (!checkpoint) write_mesh(f.create_group("mesh"), scene, meta, state, threads);
   f.write("nodes_per_depth", state.forest.nodes_per_depth());
   write_history(f.create_group("history"), state.history);
 
@@ -603,15 +547,9 @@ void write_run_file(const std::string& path, bool checkpoint, const Scene& scene
   std::error_code ec;
   try {
     h5::Group f = h5::create_file(tmp, kChecksumBlock);
-    auto solution = std::make_unique<DisplaySolution>(!checkpoint, scene, meta, state, threads);
-    write_contents(f, checkpoint, scene, meta, state, threads, *solution);
+    write_contents(f, checkpoint, scene, meta, state, threads);
     f.flush();
     f.close();
-    // Freeing the solution (arrays per node: 8-10 ms on the office) overlaps the checksum's pass over
-    // the file when the end has more than one thread.
-    Joined release;
-    if (threads > 1) release.thread = std::thread([s = std::move(solution)]() mutable { s.reset(); });
-    solution.reset();
     write_checksum(tmp);
     fault_point("write");  // fault tests hold here: written in full, not yet in place
   } catch (const std::exception& e) {
