@@ -70,12 +70,15 @@ std::string estimator_description(Estimator estimator) {
   if (estimator == Estimator::leaves) return "leaves: each leaf's own fit";
   char kappa[16];
   std::snprintf(kappa, sizeof kappa, "%g", kLepskiKappa);  // 3.5, not std::to_string's 3.500000
+  char step[32];
+  std::snprintf(step, sizeof step, "from %.3g to %.3g", kEdgeStepZFrom, kEdgeStepZTo);
   return "levels: Lepski's choice (kappa " + std::string(kappa) + ") among the chain's fits of degree " +
          std::to_string(kLevelFitDegree) + " to " + std::to_string(kLevelFitMaxDegree) +
          " (each node's by Mallows' C_p) from their subtrees' moments, linear where undetermined; levels under " + std::to_string(kMinLevelHits) +
          " hits checked by their Poisson variance under the candidate; negative values raised to 0; interpolated "
          "display moved to the leaf's own linear fit where they differ by more than " + std::to_string(int(kEdgeZFrom)) +
-         " standard deviations (fully from " + std::to_string(int(kEdgeZTo)) + "), blended back within " +
+         " standard deviations (fully from " + std::to_string(int(kEdgeZTo)) + "; " + step +
+         " of its deviation at the leaf's centre where the triangle's vertices step by half), blended back within " +
          std::to_string(kEdgeBand).substr(0, 4) + " of the leaf's size from its edges";
 }
 
@@ -281,7 +284,8 @@ double edge_distance(const Node& node, double s, double t) {
   return std::min({a, 1 - a, b, 1 - b});
 }
 
-Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance) {
+Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance,
+                   double z_from, double z_to) {
   // A smoothstep from 0 on the leaf's boundary to 1 at kEdgeBand inside: the correction vanishes where
   // the leaf meets its neighbours, so the display is continuous whatever each leaf's own fit says.
   const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
@@ -291,8 +295,8 @@ Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_varia
   for (int ch = 0; ch < kChannels; ++ch) {
     const double d = own[ch] - interpolated[ch];
     if (d == 0) continue;
-    const double z = own_variance[ch] > 0 ? std::abs(d) / std::sqrt(own_variance[ch]) : kEdgeZTo;
-    const double take = std::clamp((z - kEdgeZFrom) / (kEdgeZTo - kEdgeZFrom), 0.0, 1.0);
+    const double z = own_variance[ch] > 0 ? std::abs(d) / std::sqrt(own_variance[ch]) : z_to;
+    const double take = std::clamp((z - z_from) / (z_to - z_from), 0.0, 1.0);
     out[ch] += band * take * d;
   }
   return out;
@@ -315,6 +319,22 @@ PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, i
   return out;
 }
 
+bool edge_contrast(const Rgb& lo, const Rgb& hi) {
+  for (int ch = 0; ch < kChannels; ++ch)
+    if (!(hi[ch] - lo[ch] > kEdgeStepContrast * hi[ch])) return false;
+  return true;
+}
+
+// The variance of a leaf's own linear fit at the leaf's centre, where the slope adds least.
+static Rgb centre_variance(const LevelFits& context, NodeId id) {
+  const Node node = context.forest.node(id);
+  const auto centre = basis_centre(node.is_triangle());
+  double sc, tc;
+  node.patch_point(centre[0], centre[1], sc, tc);
+  return level_estimate(context.forest, context.statistics, id, context.scene, context.photons,
+                        context.watts_per_weight, sc, tc).variance;
+}
+
 Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t) {
   const TriangleLocation at = tri.locate(s, t);
   const auto& corner = tri.triangles()[at.triangle].v;
@@ -333,7 +353,11 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
   if (!(distance > 0)) return interpolated;
   const LevelEstimate own = level_estimate(context.forest, context.statistics, id, context.scene, context.photons,
                                            context.watts_per_weight, s, t);
-  Rgb variance = own.variance, limited;
+  // At a step between the triangle's vertices the test is the leaf's fit at its centre against the
+  // interpolation: the slope's noise, which dominates the fit's variance near the leaf's edges, would
+  // keep a lit leaf beside a dark one on the interpolation that reaches across the step.
+  const bool step = edge_contrast(lo, hi);
+  Rgb variance = step ? centre_variance(context, id) : own.variance, limited;
   for (int ch = 0; ch < kChannels; ++ch) {
     if (!own.usable)
       variance[ch] = std::max(variance[ch], own.poisson * edges.mean_weight[at.leaf][ch] * std::max(0.0, interpolated[ch]));
@@ -342,7 +366,8 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
     // of a half-lit cell is 1.25 there), which would show as a bright rim along a shadow.
     limited[ch] = std::clamp(own.value[ch], lo[ch], hi[ch]);
   }
-  return nonnegative(edge_corrected(interpolated, limited, variance, distance));
+  return nonnegative(step ? edge_corrected(interpolated, limited, variance, distance, kEdgeStepZFrom, kEdgeStepZTo)
+                          : edge_corrected(interpolated, limited, variance, distance));
 }
 
 }  // namespace hmcrad

@@ -672,6 +672,36 @@ TEST(EdgeRule, StepInsideALeafDoesNotOvershoot) {
   EXPECT_GT(highest, 0.9 * bright);  // the rule did take the bright side
 }
 
+// A lit leaf beside a step on a leaf boundary (no light for s < 1/4, E = 0.8 / 0.75 beyond) at 3 x
+// 10^5 photons: ~310 hits a lit leaf, each of weight 1, so its own fit's relative variance is
+// (1 + spread) / hits: 8.0% standard deviation at its centre (spread 1), 11.2% at a = 0.1 and 8.9% at
+// a = 0.3 (a its own coordinate), where the slope's noise adds. The interpolation towards the dark
+// leaf's centre reads E (1/2 + a) in the lit leaf [8/32, 9/32]: 40-20% low at a = 0.1-0.3, z = 3.6-2.2
+// by the variance at the point, so the switch from 3 to 5 takes little of the fit (RMS 0.237 without
+// the step test, this seed set); at the step (the triangle's vertices 0 and ~E) the test uses the
+// centre's variance (z = 5-2.5, from 2 to 3.33) and the display reads the leaf's own fit (0.077). The
+// RMS relative error over 32 rows x 3 points x 4 seeds must stay below 0.12 (1.5 times the own fit's
+// noise at these points, pooled over 384 correlated points) and below half the plain interpolation's
+// (0.31), both of which fail without the step test.
+TEST(EdgeRule, LitLeafBesideAStepReadsItsOwnLight) {
+  const double step = 0.25, lit = 0.8 / (1 - step);
+  double sq = 0, plain_sq = 0;
+  int points = 0;
+  for (std::uint64_t seed : {91, 92, 93, 94}) {
+    const EdgeGrid g([step](double s, double) { return s < step ? 0.0 : 1.0; }, 1.0, 300000, seed);
+    for (int j = 0; j < 32; ++j)
+      for (double a : {0.1, 0.2, 0.3}) {
+        const double s = (8 + a) / 32, t = (j + 0.5) / 32;
+        sq += std::pow(g.display(s, t) / lit - 1, 2), plain_sq += std::pow(g.plain(s, t) / lit - 1, 2);
+        ++points;
+      }
+  }
+  const double rms = std::sqrt(sq / points), plain_rms = std::sqrt(plain_sq / points);
+  std::printf("lit leaf beside a step: RMS %.4f (plain interpolation %.4f)\n", rms, plain_rms);
+  EXPECT_LT(rms, 0.12);
+  EXPECT_LT(rms, 0.5 * plain_rms);
+}
+
 // Flat light at 10^6 photons (~780 hits a leaf, 1024 leaves): the plain interpolation is right within
 // its noise, and a leaf's own fit differs from it by more than kEdgeZFrom of its standard deviations
 // with probability ~0.3% at a point (the interpolation's own noise, mostly a coarse level's, is small

@@ -120,7 +120,16 @@ inline constexpr double kEdgeZFrom = 3.0, kEdgeZTo = 5.0, kEdgeBand = 0.02;
 double edge_distance(const Node& node, double s, double t);
 // The display's value at a point `distance` inside its leaf (edge_distance): `interpolated` moved
 // towards `own` (the leaf's own fit there) by the edge rule, with `own_variance` that fit's variance.
-Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance);
+// z_from and z_to: the switch's thresholds (kEdgeZFrom, kEdgeZTo; at a step kEdgeStepZFrom, kEdgeStepZTo).
+Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance,
+                   double z_from = kEdgeZFrom, double z_to = kEdgeZTo);
+// A step among the values around a point (its triangle's vertices, lo and hi per channel): in every
+// channel the lowest is below (1 - kEdgeStepContrast) of the highest. There the edge rule tests the
+// leaf's own fit by its variance at the leaf's centre, from kEdgeStepZFrom to kEdgeStepZTo of its
+// standard deviations (docs/criteria.md, "Edges inside the display", "At a step"): measured on 15 seeds
+// against the thresholds elsewhere and contrasts of 0.25; open-floor's smooth light never passes it.
+inline constexpr double kEdgeStepContrast = 0.5, kEdgeStepZFrom = 2.0, kEdgeStepZTo = 10.0 / 3.0;
+bool edge_contrast(const Rgb& lo, const Rgb& hi);
 // What the edge rule needs of one patch: its leaves in triangulation order, and for each the mean weight
 // of a hit (sum w^2 / W) of its nearest ancestor-or-self with enough hits to judge its variance by, for
 // a leaf with too few hits (as choose_level's few-hits rule).
