@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "hmcrad/chart.hpp"
+#include "bench_timing.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/mesh.hpp"
 #include "hmcrad/transport.hpp"
@@ -22,19 +23,14 @@
 namespace {
 
 using namespace hmcrad;
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using bench::Clock;
+using bench::median;
+using bench::seconds_since;
 
 double peak_mib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return double(u.ru_maxrss) / 1024.0;  // Linux: kilobytes
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 struct Rate {

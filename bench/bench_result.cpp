@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_timing.hpp"
 #include "hmcrad/geometry.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/run.hpp"
@@ -25,9 +26,9 @@
 namespace {
 
 using namespace hmcrad;
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using bench::Clock;
+using bench::median;
+using bench::seconds_since;
 
 // The process's CPU time (user + system, all threads): on a machine others are using, N threads' wall
 // time shows how many cores they got, their CPU time what the work cost; against one thread's, the
@@ -48,11 +49,6 @@ Cost measure(F&& f) {
   const auto t = Clock::now();
   f();
   return {seconds_since(t), cpu_seconds() - c};
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 // The copy of the file's state is made before the clock starts, as the writer's copy is not part of it.
