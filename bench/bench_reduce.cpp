@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "hmcrad/comm.hpp"
+#include "hmcrad/heap.hpp"
 #include "hmcrad/run.hpp"
 
 using Clock = std::chrono::steady_clock;

@@ -19,6 +19,7 @@
 
 #include "bench_timing.hpp"
 #include "hmcrad/geometry.hpp"
+#include "hmcrad/heap.hpp"
 #include "hmcrad/io/results.hpp"
 #include "hmcrad/run.hpp"
 #include "hmcrad/solution.hpp"

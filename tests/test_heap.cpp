@@ -1,4 +1,4 @@
-// The allocator set-up a run makes before it reads the scene (keep_freed_memory, run.hpp).
+// The allocator set-up a run makes before it reads the scene (keep_freed_memory, heap.hpp).
 // The sanitize preset leaves these tests out: AddressSanitizer replaces glibc's allocator, which is what
 // they check (CMakePresets.json).
 #include <gtest/gtest.h>
@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "hmcrad/run.hpp"
+#include "hmcrad/heap.hpp"
 
 namespace {
 

@@ -12,9 +12,9 @@
 #include <thread>
 #include <vector>
 
-namespace hmcrad {
+#include "hmcrad/heap.hpp"  // each worker asks for huge pages on its own heap
 
-void advise_thread_heap_huge_pages();  // run.hpp: the worker's own heap faults in 2 MB at a time
+namespace hmcrad {
 
 // Calls body(i) once for every i in [0, n), on up to `threads` threads (the caller's among them; 1 or
 // less: the caller alone, in order). Items are taken in blocks of `block` from a shared counter, so

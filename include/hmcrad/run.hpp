@@ -105,18 +105,6 @@ std::uint64_t close_epoch(const Comm& comm, RunState& state, EpochTally& tally, 
                           const Criterion* criterion, std::uint64_t max_nodes, std::uint64_t photon_now,
                           const LookAhead* ahead = nullptr);
 
-// Makes the process's allocator keep freed memory instead of returning it to the kernel, so that the
-// per-epoch buffers of the forest's size do not fault their pages in again every epoch. run() calls
-// it; so do the benchmarks that time the exchange.
-void keep_freed_memory();
-// Asks for transparent huge pages on the heap grown since the last call (close_epoch calls it once
-// an epoch): fresh memory then costs one page fault per 2 MB instead of one per 4 kB.
-void advise_huge_pages();
-// The same for the calling thread's own glibc arena (a thread other than the main one allocates from
-// a heap of its own, mapped 64 MB at a time): parallel_for's workers call it, so that what they
-// allocate at the end of a run (the display solution's fits) faults in 2 MB at a time.
-void advise_thread_heap_huge_pages();
-
 // Default checkpoint path for a result path: "x.h5" -> "x.checkpoint.h5".
 std::string default_checkpoint_path(const std::string& out);
 

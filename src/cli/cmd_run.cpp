@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "hmcrad/comm.hpp"
 #include "hmcrad/errors.hpp"
+#include "hmcrad/heap.hpp"
 #include "hmcrad/run.hpp"
 #include "hmcrad/scene.hpp"
 #include "hmcrad/settings.hpp"
