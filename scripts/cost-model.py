@@ -12,7 +12,12 @@ RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh wri
 and, per epoch e of the settings' schedule (the automatic epochs of run_state.cpp, at least 4 photons per
 node of the fitted forest, or fixed ones):
   trace_e    = S_e t_photon / P                    (S_e photons in the epoch, P ranks)
-  reduce_e   = ceil(log2 P) (alpha + 104 T_e / beta) (a binomial tree of dense tallies, T_e nodes)
+  reduce_e   = (ceil(log2 P) + m_e - 1) (alpha + s / beta), m_e = ceil(104 T_e / s)
+               (--reduce segmented, the default: a tree of dense tallies, T_e nodes, sent in segments of
+               s = 64 kB that follow one another down the tree, as Open MPI's tuned reduce does for
+               messages this large; about 104 T_e / beta + ceil(log2 P) alpha)
+             = ceil(log2 P) (alpha + 104 T_e / beta)
+               (--reduce binomial: the whole message at every level of the tree, the upper bound)
   serial_e   = c_node T_e                          (the root adds the epoch and decides)
 While the root decides, the other ranks trace the next epoch ahead (run.hpp, TracedAhead), so of
 serial_e the run loses only the root's own share, serial_e / P, plus whatever is left of serial_e once
@@ -69,6 +74,15 @@ def fit_nodes(photons, nodes):
     return lambda n: math.exp(log_a) * n ** b, b
 
 
+def reduce_seconds(P, message_bytes, a):
+    """The reduce's time over the epochs, for messages of message_bytes (one per epoch) on P ranks."""
+    levels = math.ceil(math.log2(P))
+    if a.reduce == "binomial":
+        return levels * (len(message_bytes) * a.alpha + message_bytes.sum() / a.beta)
+    segments = np.ceil(message_bytes / a.segment)
+    return ((levels + segments - 1) * (a.alpha + a.segment / a.beta)).sum()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("result")
@@ -76,6 +90,9 @@ def main():
     ap.add_argument("--ranks", default="2,64,1024,10000")
     ap.add_argument("--alpha", type=float, default=8e-6, help="reduce latency per tree level, s")
     ap.add_argument("--beta", type=float, default=1.0e9, help="reduce bandwidth, bytes/s")
+    ap.add_argument("--reduce", choices=("segmented", "binomial"), default="segmented",
+                    help="the reduce's algorithm (segmented: a pipelined tree; binomial: whole messages)")
+    ap.add_argument("--segment", type=float, default=65536, help="segment size of the segmented reduce, bytes")
     ap.add_argument("--epoch-photons", type=float, default=0, help="fixed epochs (0: automatic)")
     ap.add_argument("--no-overlap", action="store_true", help="the other ranks wait for the root's decision")
     # A result traced on a busy machine has the right forest but slow timings: take the timings of
@@ -99,12 +116,12 @@ def main():
     forest = np.array([nodes_at(e) for e in ends])
     print(f"from {a.result}: t_photon {t_photon * 1e6:.3f} us, forest ~ N^{b:.2f} "
           f"({forest[-1]:.3g} nodes at {total:.3g} photons), serial {c_node * 1e9:.1f} ns per node and epoch; "
-          f"alpha {a.alpha * 1e6:.1f} us, beta {a.beta / 1e9:.2f} GB/s; {len(ends)} epochs "
+          f"alpha {a.alpha * 1e6:.1f} us, beta {a.beta / 1e9:.2f} GB/s, {a.reduce} reduce; {len(ends)} epochs "
           f"({'fixed ' + str(int(a.epoch_photons)) if a.epoch_photons else 'automatic'})")
     print(f"{'ranks':>8} {'trace s':>10} {'reduce s':>10} {'exposed s':>10} {'share':>7}  limited by")
     for P in (int(x) for x in a.ranks.split(",")):
         trace = sizes.sum() * t_photon / P
-        reduce = math.ceil(math.log2(P)) * (len(ends) * a.alpha + FIELDS_BYTES * forest.sum() / a.beta)
+        reduce = reduce_seconds(P, FIELDS_BYTES * forest, a) if P > 1 else 0.0
         serial_e = c_node * forest
         if a.no_overlap or P == 1:
             serial = serial_e.sum()
