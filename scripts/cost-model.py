@@ -3,7 +3,7 @@
 
     python3 scripts/cost-model.py RESULT.h5 [--photons 1e9] [--ranks 2,64,1024,10000]
                                   [--alpha 8e-6 --beta 1.0e9] [--epoch-photons 0]
-                                  [--t-photon S --c-node S]
+                                  [--t-photon S --c-node S] [--reduce segmented|binomial]
 
 RESULT.h5 is a finished 1-rank result of the scene (scripts/bench-scaling.sh writes them). From it:
   t_photon   tracing time per photon: (wall - exchange) / photons
