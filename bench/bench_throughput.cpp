@@ -2,7 +2,8 @@
 // same scene (measurements and their history: docs/performance.md).
 //
 //   bench_throughput [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]
-//                    [--tracer-only grid|forest|adaptive|null]   (--tracer-only: one loop, for profiling)
+//                    [--tracer-only grid|forest|adaptive|null|proto]   (--tracer-only: one loop, for profiling;
+//                                       proto: what a wavefront tracer could save, see 5. below)
 //                    [--in-flight K]   (photons in flight in the tracer: 1, 2, 4, 8, or 0 for trace()
 //                                       photon by photon; default Tracer::kInFlight, what runs use)
 //
@@ -24,6 +25,13 @@
 // 3. ratio = tracer rays/s / bare rays/s; the target for the adaptive forest is >= 0.8.
 // 4. In analytic mode, the same bare rays several per Embree call (rtcIntersect1M streams of 64,
 //    rtcIntersect8 packets), against one per call: whether a tracer with photons in flight could gain.
+// 5. --tracer-only proto: the bare loop (analytic) on the logged rays with the tracer's own per-ray work
+//    added step by step: the double-precision plane solve (ShapePlane::solve) independent of the next
+//    ray or on its critical path (the next ray's origin waits for it, as in the tracer), then also the
+//    random numbers and the cosine sample, and the plane solve in waves of 8 rays as one
+//    structure-of-arrays loop compiled for AVX2. The difference between "chained" and "independent"
+//    is what a wavefront tracer (photons in lanes, each stage run for all lanes) could save on that
+//    work by taking it off the ray-to-ray path; the wave shows what vectorising it gives.
 // Every loop runs N (3) times, the loops alternating within each repetition (the machine is shared and
 // noisy: other jobs may run on the other core); best and median rates are printed.
 #include <algorithm>
@@ -326,6 +334,138 @@ void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::u
   }
 }
 
+// ---- prototype: the double hit outside Embree, chained, independent, and in waves ---------------------
+
+// Each logged ray's plane (the patch or light Embree finds; nullptr for none or a sphere), found untimed.
+std::vector<const ShapePlane*> planes_of(const Geometry& geometry, const Scene& scene, const std::vector<LoggedRay>& rays,
+                                         std::vector<ShapePlane>& store) {
+  store.clear();
+  store.reserve(scene.patches.size() + scene.lights.size());
+  for (const Patch& p : scene.patches) store.push_back(ShapePlane::of(p.shape));
+  for (const Light& l : scene.lights) store.push_back(ShapePlane::of(l.shape));
+  std::vector<const ShapePlane*> out;
+  out.reserve(rays.size());
+  for (const LoggedRay& r : rays) {
+    const SurfaceHit h = geometry.intersect(Vec3(r.org[0], r.org[1], r.org[2]), Vec3(r.dir[0], r.dir[1], r.dir[2]));
+    const ShapePlane* p = nullptr;
+    if (h.kind == SurfaceKind::patch) p = &store[std::size_t(h.index)];
+    if (h.kind == SurfaceKind::light) p = &store[scene.patches.size() + std::size_t(h.index)];
+    out.push_back(p);
+  }
+  return out;
+}
+
+enum class Solve { none, independent, chained, sample_independent, sample_chained };
+
+double proto_pass(const Geometry& geometry, const Scene& scene, const std::vector<LoggedRay>& rays,
+                  const std::vector<const ShapePlane*>& planes, Solve solve, double& sum) {
+  const RTCScene rtc = geometry.embree_scene();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  double dependency = 0, acc = 0;
+  StreamRng rng(1, 2);
+  const Frame frame = Frame::from_normal(Vec3(0, 0, 1));
+  const bool sample = solve == Solve::sample_independent || solve == Solve::sample_chained;
+  const bool chained = solve == Solve::chained || solve == Solve::sample_chained;
+  const auto t0 = Clock::now();
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const LoggedRay& r = rays[i];
+    const Vec3 o(r.org[0] + dependency, r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
+    double tmax = INFINITY, t;
+    for (const Sphere& s : scene.spheres)
+      if (solve_sphere(s.centre, s.radius, o, d, 0.0, tmax, t)) tmax = t;
+    RTCRayHit rh = embree_ray(o, d, 0.0, tmax);
+    rtcIntersect1(rtc, &context, &rh);
+    if (solve != Solve::none && rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && planes[i]) {
+      double dist = 0, s = 0, tt = 0;
+      planes[i]->solve(o, d, dist, s, tt);
+      acc += s + tt;
+      double chain = dist + s + tt;
+      if (sample) {
+        const Vec3 dir = detail::sample_cosine(frame, rng);
+        acc += dir.x;
+        chain += dir.x + dir.y + dir.z;
+      }
+      if (chained) dependency = chain * 0.0;
+    }
+  }
+  sum = acc;
+  return double(rays.size()) / seconds_since(t0);
+}
+
+// Waves of 8: Embree per lane, then the eight lanes' plane solves as one structure-of-arrays loop.
+__attribute__((target("avx2"))) double proto_wave_pass(const Geometry& geometry, const Scene& scene, const std::vector<LoggedRay>& rays,
+                       const std::vector<const ShapePlane*>& planes, double& sum) {
+  constexpr int W = 8;
+  const RTCScene rtc = geometry.embree_scene();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  alignas(64) double ox[W], oy[W], oz[W], dx[W], dy[W], dz[W];
+  alignas(64) double px[W], py[W], pz[W], ux[W], uy[W], uz[W], vx[W], vy[W], vz[W], nx[W], ny[W], nz[W], inn[W];
+  alignas(64) double out_s[W], out_t[W];
+  double acc = 0;
+  const auto t0 = Clock::now();
+  for (std::size_t first = 0; first + W <= rays.size(); first += W) {
+    for (int k = 0; k < W; ++k) {
+      const LoggedRay& r = rays[first + k];
+      const Vec3 o(r.org[0], r.org[1], r.org[2]), d(r.dir[0], r.dir[1], r.dir[2]);
+      double tmax = INFINITY, t;
+      for (const Sphere& s : scene.spheres)
+        if (solve_sphere(s.centre, s.radius, o, d, 0.0, tmax, t)) tmax = t;
+      RTCRayHit rh = embree_ray(o, d, 0.0, tmax);
+      rtcIntersect1(rtc, &context, &rh);
+      static const ShapePlane none{Vec3(), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), 1};
+      const ShapePlane& p = (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && planes[first + k]) ? *planes[first + k] : none;
+      ox[k] = o.x, oy[k] = o.y, oz[k] = o.z, dx[k] = d.x, dy[k] = d.y, dz[k] = d.z;
+      px[k] = p.origin.x, py[k] = p.origin.y, pz[k] = p.origin.z;
+      ux[k] = p.edge_u.x, uy[k] = p.edge_u.y, uz[k] = p.edge_u.z;
+      vx[k] = p.edge_v.x, vy[k] = p.edge_v.y, vz[k] = p.edge_v.z;
+      nx[k] = p.n.x, ny[k] = p.n.y, nz[k] = p.n.z, inn[k] = p.inv_nn;
+    }
+    for (int k = 0; k < W; ++k) {
+      const double denom = dx[k] * nx[k] + dy[k] * ny[k] + dz[k] * nz[k];
+      const double dist = ((px[k] - ox[k]) * nx[k] + (py[k] - oy[k]) * ny[k] + (pz[k] - oz[k]) * nz[k]) / denom;
+      const double qx = ox[k] + dx[k] * dist - px[k], qy = oy[k] + dy[k] * dist - py[k], qz = oz[k] + dz[k] * dist - pz[k];
+      const double cx = qy * vz[k] - qz * vy[k], cy = qz * vx[k] - qx * vz[k], cz = qx * vy[k] - qy * vx[k];
+      const double ex = uy[k] * qz - uz[k] * qy, ey = uz[k] * qx - ux[k] * qz, ez = ux[k] * qy - uy[k] * qx;
+      out_s[k] = (cx * nx[k] + cy * ny[k] + cz * nz[k]) * inn[k];
+      out_t[k] = (ex * nx[k] + ey * ny[k] + ez * nz[k]) * inn[k];
+    }
+    for (int k = 0; k < W; ++k) acc += out_s[k] + out_t[k];
+  }
+  sum = acc;
+  return double(rays.size()) / seconds_since(t0);
+}
+
+void measure_prototype(const Scene& scene, std::uint64_t photons) {
+  const Geometry geometry(scene);
+  const Tracer tracer(scene, geometry);
+  std::vector<LoggedRay> rays;
+  TraceStats stats;
+  fixtures::NullSink sink;
+  geometry.set_ray_log(&rays);
+  for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
+  geometry.set_ray_log(nullptr);
+  std::vector<ShapePlane> store;
+  const std::vector<const ShapePlane*> planes = planes_of(geometry, scene, rays, store);
+  double s1 = 0, s2 = 0, s3 = 0, s4 = 0;
+  std::vector<Series> series;
+  series.emplace_back("bare sphere test + rtcIntersect1", [&] { return proto_pass(geometry, scene, rays, planes, Solve::none, s1); });
+  series.emplace_back("  + plane solve, independent of the next ray", [&] { return proto_pass(geometry, scene, rays, planes, Solve::independent, s2); });
+  series.emplace_back("  + plane solve, the next ray waits for it", [&] { return proto_pass(geometry, scene, rays, planes, Solve::chained, s3); });
+  series.emplace_back("  + solve + Philox + sample_cosine, independent", [&] { return proto_pass(geometry, scene, rays, planes, Solve::sample_independent, s2); });
+  series.emplace_back("  + solve + Philox + sample_cosine, chained", [&] { return proto_pass(geometry, scene, rays, planes, Solve::sample_chained, s3); });
+  series.emplace_back("  + plane solve in waves of 8 (SoA loop)", [&] { return proto_wave_pass(geometry, scene, rays, planes, s4); });
+  for (int rep = 0; rep < g_repeats; ++rep)
+    for (Series& s : series) s.rates.push_back(s.pass());
+  std::printf("%zu rays; checksums %.6g %.6g %.6g\n", rays.size(), s2, s3, s4);
+  for (const Series& s : series) {
+    const Figures f = s.figures(), b = series[0].figures();
+    std::printf("  %-50s %8.3f M rays/s  %6.1f ns a ray  (+%5.1f ns)\n", s.label.c_str(), f.best * 1e-6, 1e9 / f.best,
+                1e9 / f.best - 1e9 / b.best);
+  }
+}
+
 Scene load_or_build_scene1(std::string path) {
   if (path.empty()) {
     const auto shipped = std::filesystem::path(__FILE__).parent_path().parent_path() / "config" / "scene1.toml";
@@ -361,7 +501,7 @@ int main(int argc, char** argv) {
       tracer_only = argv[++i];
     } else if (a == "-h" || a == "--help") {
       std::printf("usage: %s [PHOTONS] [--scene FILE] [--grid-depth D] [--repeats N] [--mode analytic|user|both]\n"
-                  "       [--tracer-only grid|forest|adaptive|null] [--in-flight 0|1|2|4|8]\n", argv[0]);
+                  "       [--tracer-only grid|forest|adaptive|null|proto] [--in-flight 0|1|2|4|8]\n", argv[0]);
       return 0;
     } else {
       photons = static_cast<std::uint64_t>(std::strtod(a.c_str(), nullptr));  // accepts 2e6
@@ -381,6 +521,10 @@ int main(int argc, char** argv) {
                 depth_histogram(adaptive).c_str());
   }
 
+  if (tracer_only == "proto") {
+    measure_prototype(scene, photons);
+    return 0;
+  }
   if (!tracer_only.empty()) {
     const SphereMode m = mode == "user" ? SphereMode::user_geometry : SphereMode::analytic;
     const Geometry geometry(scene, m);

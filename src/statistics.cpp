@@ -1,12 +1,70 @@
 // Epoch tallies and the root's node statistics: adding epochs, splits and validation.
 #include "hmcrad/statistics.hpp"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <functional>
 #include <stdexcept>
 #include <string>
 
+#include "hmcrad/random.hpp"
+
 namespace hmcrad {
+
+bool tally_hit_vector_available() { return StreamRng::have_avx2(); }
+
+namespace {
+
+// The row's fields after kHits, in the order tally_hit_avx2 fills them: w, w^2, w phi1, w phi2 per channel.
+static_assert(kChannels == 3 && TallyFields::kWeight == 1 && TallyFields::kWeightSq == 4 &&
+              TallyFields::kMoment1 == 7 && TallyFields::kMoment2 == 10 && TallyFields::kCount == 13);
+
+// to_fixed of four scaled values y = w 2^32 (0 <= y < 2^52): trunc(y + 0.5), the conversion's
+// truncation done by rounding towards zero (exact), and that integer r < 2^52 read from the bits of
+// r + 2^52 (exact: the binade's ulp is 1), minus those of 2^52.
+__attribute__((target("avx2"))) inline __m256i fixed_unsigned(__m256d y) {
+  const __m256d r = _mm256_round_pd(_mm256_add_pd(y, _mm256_set1_pd(0.5)), _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+  const __m256d magic = _mm256_set1_pd(0x1p52);
+  return _mm256_sub_epi64(_mm256_castpd_si256(_mm256_add_pd(r, magic)), _mm256_castpd_si256(magic));
+}
+
+// round_half_away of four values |y| < 2^51, as the scalar does it: i = trunc(y), fraction y - i (exact),
+// i + (fraction >= 0.5) - (fraction <= -0.5), all exact in double since they are integers below 2^52;
+// the signed integer then from the bits of r + 1.5 2^52 (in [2^52, 2^53): exact), minus those of 1.5 2^52.
+__attribute__((target("avx2"))) inline __m256i fixed_signed(__m256d y) {
+  const __m256d i = _mm256_round_pd(y, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+  const __m256d fraction = _mm256_sub_pd(y, i);
+  const __m256d one = _mm256_set1_pd(1.0);
+  const __m256d up = _mm256_and_pd(_mm256_cmp_pd(fraction, _mm256_set1_pd(0.5), _CMP_GE_OQ), one);
+  const __m256d down = _mm256_and_pd(_mm256_cmp_pd(fraction, _mm256_set1_pd(-0.5), _CMP_LE_OQ), one);
+  const __m256d r = _mm256_sub_pd(_mm256_add_pd(i, up), down);
+  const __m256d magic = _mm256_set1_pd(0x1.8p52);
+  return _mm256_sub_epi64(_mm256_castpd_si256(_mm256_add_pd(r, magic)), _mm256_castpd_si256(magic));
+}
+
+__attribute__((target("avx2"))) inline void add_fields(std::uint64_t* at, __m256i fields) {
+  __m256i* p = reinterpret_cast<__m256i*>(at);
+  _mm256_storeu_si256(p, _mm256_add_epi64(_mm256_loadu_si256(p), fields));
+}
+
+}  // namespace
+
+// The products are tally_hit's (w w and w phi, then times 2^32: multiplication commutes bit for bit,
+// and without FMA in this function's target nothing is contracted). Fields 1-4 are unsigned (w0 w1 w2,
+// w0^2), 5-6 unsigned (w1^2, w2^2), 7-12 signed: the middle vector takes each conversion and keeps
+// the right one per lane.
+__attribute__((target("avx2"))) void tally_hit_avx2(const Hit& hit, const BasisValues& basis, std::uint64_t* row) {
+  const double w0 = hit.weight[0], w1 = hit.weight[1], w2 = hit.weight[2], b0 = basis[0], b1 = basis[1];
+  const __m256d scale = _mm256_set1_pd(kFixedPointScale);
+  const __m256d a = _mm256_mul_pd(_mm256_mul_pd(_mm256_setr_pd(w0, w1, w2, w0), _mm256_setr_pd(1.0, 1.0, 1.0, w0)), scale);
+  const __m256d b = _mm256_mul_pd(_mm256_mul_pd(_mm256_setr_pd(w1, w2, w0, w1), _mm256_setr_pd(w1, w2, b0, b0)), scale);
+  const __m256d c = _mm256_mul_pd(_mm256_mul_pd(_mm256_setr_pd(w2, w0, w1, w2), _mm256_setr_pd(b0, b1, b1, b1)), scale);
+  row[TallyFields::kHits] += 1;
+  add_fields(row + 1, fixed_unsigned(a));
+  add_fields(row + 5, _mm256_blend_epi32(fixed_unsigned(b), fixed_signed(b), 0xF0));
+  add_fields(row + 9, fixed_signed(c));
+}
 
 void EpochTally::reset(std::size_t node_count) {
   // Zeroing only the touched rows pays while they are a small part of the tally (a fifth, to leave

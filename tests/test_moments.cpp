@@ -57,6 +57,44 @@ TEST(FixedPoint, RoundHalfAwayEqualsLlround) {
   for (double y : ys) ASSERT_EQ(round_half_away(y), std::llround(y)) << std::hexfloat << y;
 }
 
+// The tracer's vector commit (tally_hit_avx2, used where the CPU has AVX2) must add the integers
+// tally_hit adds, field for field, or results would depend on the CPU: weights and basis values whose
+// scaled products are ties of both signs (w 2^32 = k + 1/2, phi = +-1, +-1/2), their neighbours one
+// ulp away, 0, 1, and random hits; each hit into a fresh row and all into one running row (the
+// signed fields wrap as two's complement).
+TEST(FixedPoint, VectorTallyHitEqualsScalar) {
+  if (!tally_hit_vector_available()) GTEST_SKIP() << "this CPU has no AVX2: tally_hit_avx2 is never used here";
+  std::vector<double> ws = {0.0, 1.0, 0x1p-32, 0.5, 0.25, std::nextafter(1.0, 0.0)};
+  for (double k = 0; k < 2000; k += 1) {
+    const double tie = (k + 0.5) * 0x1p-32;
+    for (double w : {tie, std::nextafter(tie, 1.0), std::nextafter(tie, 0.0), k * 0x1p-32}) ws.push_back(w);
+  }
+  std::vector<double> phis = {0.0, 1.0, -1.0, 0.5, -0.5, 0.25, -0.75, std::nextafter(1.0, 0.0), std::nextafter(-1.0, 0.0)};
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1), v(-1, 1);
+  std::vector<std::pair<Hit, BasisValues>> hits;
+  for (std::size_t i = 0; i < ws.size(); ++i) {
+    const double phi0 = phis[i % phis.size()], phi1 = phis[(i / phis.size()) % phis.size()];
+    hits.push_back({Hit{0, 0, 0, Rgb(ws[i], ws[(i + 1) % ws.size()], ws[(i + 7) % ws.size()])}, {phi0, phi1}});
+  }
+  for (int i = 0; i < 200000; ++i) {
+    const double scale = i % 3 ? 1.0 : 0x1p-20;
+    hits.push_back({Hit{0, 0, 0, Rgb(u(rng), u(rng) * scale, u(rng))}, {v(rng), v(rng) * scale}});
+  }
+  std::uint64_t sum_scalar[TallyFields::kCount] = {}, sum_vector[TallyFields::kCount] = {};
+  for (const auto& [hit, basis] : hits) {
+    std::uint64_t scalar[TallyFields::kCount] = {}, vector[TallyFields::kCount] = {};
+    tally_hit(hit, basis, scalar);
+    tally_hit_avx2(hit, basis, vector);
+    for (int f = 0; f < TallyFields::kCount; ++f)
+      ASSERT_EQ(vector[f], scalar[f]) << "field " << f << std::hexfloat << " w " << hit.weight[0] << " "
+                                      << hit.weight[1] << " " << hit.weight[2] << " phi " << basis[0] << " " << basis[1];
+    tally_hit(hit, basis, sum_scalar);
+    tally_hit_avx2(hit, basis, sum_vector);
+  }
+  for (int f = 0; f < TallyFields::kCount; ++f) EXPECT_EQ(sum_vector[f], sum_scalar[f]) << "field " << f;
+}
+
 TEST(Basis, ChildMapsReproduceTheParentBasis) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);

@@ -35,11 +35,14 @@ class PhotonRng {
 };
 
 // Photon i's random numbers: exactly PhotonRng's stream (Philox4x32-10 keyed by the seed, counter
-// (i, block, 0), number j = word j % 4 of block j / 4, mapped to (u + 0.5) 2^-32), but computed four
-// blocks at a time with AVX2 and ahead of need: when 8 computed numbers are left, the next 16 are made.
+// (i, block, 0), number j = word j % 4 of block j / 4, mapped to (u + 0.5) 2^-32), but computed sixteen
+// blocks at a time with AVX2 and ahead of need: when 8 computed numbers are left, the next 64 are made.
 // The scalar generator ran 10 dependent multiply rounds per 4 numbers when a number was needed
-// (2.65 ns a number, and the rejection sampler's branch waited for it); here the rounds of 8 blocks'
-// words share vector instructions and finish while the photon's ray is in Embree.
+// (2.65 ns a number, and the rejection sampler's branch waited for it); here the rounds of sixteen
+// blocks' words share vector instructions, eight independent chains. A photon of scene1 uses about 23
+// numbers, so most photons need only the fill made when the generator is constructed, which
+// Tracer::trace_range does a photon ahead; batches of 16 numbers needed three fills a photon, each
+// ten dependent rounds long, on its path (docs/performance.md, "The wavefront's ceiling").
 class StreamRng {
  public:
   // `vector` picks the AVX2 path (the default where the CPU has AVX2) or the scalar one; both give
@@ -51,14 +54,17 @@ class StreamRng {
   }
 
   double uniform() {
-    if (used_ + 8 == made_) fill();
+    if (used_ + kAhead == made_) fill();
     return buffer_[used_++ & (kRing - 1)];
   }
 
   static bool have_avx2();  // this CPU's (checked once)
 
  private:
-  static constexpr std::uint32_t kRing = 32, kBatch = 16;  // numbers; kBatch = 4 blocks
+  static constexpr std::uint32_t kRing = 128, kBatch = 64, kAhead = 8;  // numbers; kBatch = 16 blocks
+  // A fill writes kBatch numbers without wrapping, over none still unread, and happens at the call
+  // that finds exactly kAhead left (the first after construction or a fill finds more).
+  static_assert(kBatch % 8 == 0 && kRing % kBatch == 0 && kRing >= kBatch + kAhead && kAhead < kBatch);
 
   void fill() {
     double* out = buffer_ + (made_ & (kRing - 1));
@@ -66,7 +72,7 @@ class StreamRng {
     if (vector_) {
       philox_avx2(block, out);
     } else {
-      for (std::uint32_t b = 0; b < 4; ++b) {
+      for (std::uint32_t b = 0; b < kBatch / 4; ++b) {
         const r123::Philox4x32::ctr_type ctr = {{ctr0_, ctr1_, block + b, 0u}};
         const r123::Philox4x32::key_type key = {{key0_, key1_}};
         const r123::Philox4x32::ctr_type r = r123::Philox4x32()(ctr, key);

@@ -65,6 +65,12 @@ inline void tally_hit(const Hit& hit, const BasisValues& basis, std::uint64_t* r
   }
 }
 
+// tally_hit with AVX2 (statistics.cpp): the same twelve products, the same integers (each conversion is
+// the scalar one's, exactly: see there) and the same wrapping adds, four fields to an instruction.
+// Only on a CPU with AVX2 (tally_hit_vector_available).
+void tally_hit_avx2(const Hit& hit, const BasisValues& basis, std::uint64_t* row);
+bool tally_hit_vector_available();  // this CPU's (checked once)
+
 // One epoch's hits per node of the current structure: TallyFields::kCount integers per node. It
 // remembers which rows it touched, so that clearing it, merging it and packing it for the exchange
 // cost what the epoch touched, not what the forest holds; and it keeps its storage from epoch to
@@ -79,7 +85,11 @@ class EpochTally {
   void record(NodeId id, const Hit& hit, const BasisValues& basis) {
     std::uint64_t* r = row(id);
     if (r[TallyFields::kHits] == 0) touched_.push_back(id);
-    tally_hit(hit, basis, r);
+    if (vector_) {
+      tally_hit_avx2(hit, basis, r);
+    } else {
+      tally_hit(hit, basis, r);
+    }
   }
   // A row is 104 bytes and rows do not start on cache lines, so it spans two lines or three (half
   // of them do): start loading all of its lines, not only the first.
@@ -114,6 +124,7 @@ class EpochTally {
   std::vector<std::uint64_t> data_;
   std::vector<NodeId> touched_;  // the rows with hits, in the order they got their first (if rows_known_)
   bool rows_known_ = true;
+  bool vector_ = tally_hit_vector_available();  // record() through tally_hit_avx2
 };
 
 // The root's statistics of every node, received since the node's start_photon.

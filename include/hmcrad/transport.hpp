@@ -338,31 +338,49 @@ void Tracer::trace(std::uint64_t index, Sink& sink, TraceStats& stats) const {
 template <int K, class Sink>
 void Tracer::trace_range(std::uint64_t first, std::uint64_t last, Sink& sink, ExactStats& stats) const {
   static_assert(K >= 1);
+  using Slot = std::optional<Photon>;
   struct Lane {
     explicit Lane(Sink& sink) : hits(sink) {}
     detail::HitBuffer<Sink> hits;
     TraceStats stats;
-    std::optional<Photon> photon;
+    Slot* photon = nullptr;  // empty once the lane has no more photons
+  };
+  // K + 1 photons: the spare one is the next to start, made a photon ahead, so that the first numbers
+  // of its random stream (ten dependent Philox rounds, which its emission would wait for) are computed
+  // while the photons before it trace. Its stats point at its lane's when it starts.
+  TraceStats unused;
+  Slot pool[K + 1];
+  Slot* spare = nullptr;       // photon `next`, or nullptr when none is left
+  std::uint64_t next = first;
+  const auto make_spare = [&](Slot* slot) {
+    spare = nullptr;
+    if (next < last) slot->emplace(seed_, next, unused), spare = slot;
   };
   std::optional<Lane> lanes[K];
-  std::uint64_t next = first;
   int live = 0;
-  const auto start = [&](Lane& lane) {
+  const auto start = [&](Lane& lane, Slot* freed) {
     lane.stats = TraceStats{};
-    emit(lane.photon.emplace(seed_, next++, lane.stats), sink);
+    lane.photon = spare;
+    Photon& photon = **lane.photon;
+    photon.stats = &lane.stats;
+    ++next;
+    make_spare(freed);
+    emit(photon, sink);
   };
-  for (int k = 0; k < K && next < last; ++k, ++live) start(lanes[k].emplace(sink));
+  make_spare(&pool[K]);
+  for (int k = 0; k < K && spare; ++k, ++live) start(lanes[k].emplace(sink), &pool[k]);
   while (live > 0) {
     for (int k = 0; k < K; ++k) {
       if (!lanes[k] || !lanes[k]->photon) continue;
       Lane& lane = *lanes[k];
-      if (step(*lane.photon, lane.hits)) continue;
-      finish(*lane.photon, lane.hits);
+      Photon& photon = **lane.photon;
+      if (step(photon, lane.hits)) continue;
+      finish(photon, lane.hits);
       stats.add(lane.stats);
-      if (next < last) {
-        start(lane);
+      if (spare) {
+        start(lane, lane.photon);  // the ended photon's slot takes the photon after the spare
       } else {
-        lane.photon.reset();
+        lane.photon = nullptr;
         --live;
       }
     }
