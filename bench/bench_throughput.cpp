@@ -254,21 +254,24 @@ void print_ratio(const Series& tracer, const Series& bare) {
               bare.label.substr(0, 28).c_str(), t.best / b.best, t.median / b.median);
 }
 
+// The rays of photons [0, photons), logged in an untimed pass, for the bare loops.
+std::vector<LoggedRay> log_rays(const Geometry& geometry, const Tracer& tracer, std::uint64_t photons, TraceStats& stats) {
+  std::vector<LoggedRay> rays;
+  fixtures::NullSink sink;
+  geometry.set_ray_log(&rays);
+  for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
+  geometry.set_ray_log(nullptr);
+  return rays;
+}
+
 void measure(const Scene& scene, SphereMode mode, const Forest& adaptive, std::uint64_t photons) {
   const bool analytic = mode == SphereMode::analytic;
   const Geometry geometry(scene, mode);
   const Tracer tracer(scene, geometry);
   std::printf("\n== sphere %s ==\n", analytic ? "analytic outside Embree (the default)" : "as Embree user geometry");
 
-  // Log the photons' rays (an untimed pass) for the bare loops.
-  std::vector<LoggedRay> rays;
   TraceStats stats;
-  {
-    fixtures::NullSink sink;
-    geometry.set_ray_log(&rays);
-    for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
-    geometry.set_ray_log(nullptr);
-  }
+  const std::vector<LoggedRay> rays = log_rays(geometry, tracer, photons, stats);
   std::printf("  %llu photons, %zu rays (%.3f per photon), %.3f diffuse hits per photon, escaped %llu, capped %llu\n",
               (unsigned long long)stats.photons, rays.size(), double(stats.rays) / stats.photons,
               double(stats.diffuse_hits) / stats.photons, (unsigned long long)stats.escaped_photons,
@@ -440,12 +443,8 @@ __attribute__((target("avx2"))) double proto_wave_pass(const Geometry& geometry,
 void measure_prototype(const Scene& scene, std::uint64_t photons) {
   const Geometry geometry(scene);
   const Tracer tracer(scene, geometry);
-  std::vector<LoggedRay> rays;
   TraceStats stats;
-  fixtures::NullSink sink;
-  geometry.set_ray_log(&rays);
-  for (std::uint64_t i = 0; i < photons; ++i) tracer.trace(i, sink, stats);
-  geometry.set_ray_log(nullptr);
+  const std::vector<LoggedRay> rays = log_rays(geometry, tracer, photons, stats);
   std::vector<ShapePlane> store;
   const std::vector<const ShapePlane*> planes = planes_of(geometry, scene, rays, store);
   double s1 = 0, s2 = 0, s3 = 0, s4 = 0;

@@ -40,6 +40,7 @@ class Tracer {
   // turn, so the cache misses of one photon's tally (its lookup entry, its node, its row) are loaded
   // while the others trace, instead of stalling its own path. Each photon's path and hits are those of
   // trace(i) (its random numbers come from (seed, i) only); its stats are added to `stats` when it ends.
+  // The next photon to start is constructed a photon ahead (its random stream's first fill off the path).
   // The sink sees each photon's hits in order, but photons interleave: sinks that sum exactly (TallySink,
   // integer tallies) get the same result as from trace() photon by photon.
   static constexpr int kInFlight = 1;  // measured fastest here (docs/performance.md, "Photons in flight")
@@ -343,7 +344,7 @@ void Tracer::trace_range(std::uint64_t first, std::uint64_t last, Sink& sink, Ex
     explicit Lane(Sink& sink) : hits(sink) {}
     detail::HitBuffer<Sink> hits;
     TraceStats stats;
-    Slot* photon = nullptr;  // empty once the lane has no more photons
+    Slot* photon = nullptr;  // nullptr once the lane has no more photons
   };
   // K + 1 photons: the spare one is the next to start, made a photon ahead, so that the first numbers
   // of its random stream (ten dependent Philox rounds, which its emission would wait for) are computed
@@ -354,7 +355,10 @@ void Tracer::trace_range(std::uint64_t first, std::uint64_t last, Sink& sink, Ex
   std::uint64_t next = first;
   const auto make_spare = [&](Slot* slot) {
     spare = nullptr;
-    if (next < last) slot->emplace(seed_, next, unused), spare = slot;
+    if (next < last) {
+      slot->emplace(seed_, next, unused);
+      spare = slot;
+    }
   };
   std::optional<Lane> lanes[K];
   int live = 0;
