@@ -105,11 +105,10 @@ int cholesky(const double* g, int n, double* l) {
 
 // The residual functionals of node id's subtree, in id's basis: the weighted Gram matrix g (n x n, full),
 // right-hand side b of n terms and weighted sum of squares yy; returns how many functionals there are.
-int accumulate(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
+int accumulate(const Forest& forest, const NodeStatistics& statistics, NodeId id, double area,
                std::uint64_t photons, double watts_per_weight, const PolynomialFit& fit, int degree, double* g,
                Rgb* b, Rgb& yy) {
   const int n = fit_terms(degree);
-  const double area = scene.patches[forest.node(id).patch].shape.area();
   int functionals = 0;
   std::array<std::array<int, 2>, kMaxFitTerms> term;
   for (int i = 0; i < n; ++i) term[i] = fit_term(i);
@@ -222,6 +221,26 @@ void PolynomialFit::estimate(double s, double t, Rgb& value, Rgb& variance) cons
   variance = rho * q;
 }
 
+void PolynomialFit::combination(const WeightedPoint* points, int count, Rgb& value, Rgb& variance) const {
+  double a[kMaxFitTerms] = {};
+  for (int j = 0; j < count; ++j) {
+    double phi[kMaxFitTerms];
+    basis(*this, points[j].s, points[j].t, phi);
+    for (int i = 0; i < terms; ++i) a[i] += points[j].weight * phi[i];
+  }
+  value = Rgb{};
+  double q = 0;
+  const double* row = inverse_factor.data();
+  for (int i = 0; i < terms; ++i) {
+    value += coef[i] * a[i];
+    double x = 0;
+    for (int k = 0; k <= i; ++k) x += row[k] * a[k];
+    row += i + 1;
+    q += x * x;
+  }
+  variance = rho * q;
+}
+
 void PolynomialFit::gradient(double s, double t, Rgb& ds, Rgb& dt) const {
   double phi[kMaxFitTerms], du[kMaxFitTerms], dv[kMaxFitTerms];
   basis(*this, s, t, phi, du, dv);
@@ -238,6 +257,12 @@ void PolynomialFit::gradient(double s, double t, Rgb& ds, Rgb& dt) const {
 PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, int min_degree,
                              int max_degree) {
+  return fit_polynomial(forest, statistics, id, scene.patches[forest.node(id).patch].shape.area(), photons,
+                        watts_per_weight, min_degree, max_degree);
+}
+
+PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id, double area,
+                             std::uint64_t photons, double watts_per_weight, int min_degree, int max_degree) {
   PolynomialFit fit;
   const Node node = forest.node(id);
   fit.degree = min_degree;
@@ -253,12 +278,12 @@ PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statist
   double g[kMaxFitTerms * kMaxFitTerms], l[kMaxFitTerms * kMaxFitTerms];
   std::fill(g, g + n * n, 0.0), std::fill(l, l + n * n, 0.0);
   Rgb b[kMaxFitTerms], yy;
-  const int functionals = accumulate(forest, statistics, id, scene, photons, watts_per_weight, fit, top, g, b, yy);
+  const int functionals = accumulate(forest, statistics, id, area, photons, watts_per_weight, fit, top, g, b, yy);
   const int pivots = cholesky(g, n, l);
   while (top >= min_degree && (fit_terms(top) > pivots || functionals < 2 * fit_terms(top))) --top;
   if (top < min_degree) return fit;
   const double n_photons = double(photons - node.start_photon);
-  const double area = scene.patches[node.patch].shape.area(), to_irradiance = watts_per_weight / area;
+  const double to_irradiance = watts_per_weight / area;
   fit.rho = statistics.weight_sq[id] * (to_irradiance * to_irradiance / (n_photons * node.area_fraction()));
   fit.degree = choose_degree(l, n, b, yy, functionals, fit.rho, min_degree, top);
   const int m = fit.terms = fit_terms(fit.degree);

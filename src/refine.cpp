@@ -9,10 +9,18 @@
 #include <utility>
 
 #include "hmcrad/errors.hpp"
+#include "hmcrad/polynomial_fit.hpp"
+#include "hmcrad/solution.hpp"
 
 namespace hmcrad {
 
 namespace {
+
+// The curvature test (curvature_differs): the grandparent's cubic judges the node, a second
+// difference beyond kCurvatureK k of its standard deviations and kCurvatureBias of the light.
+constexpr int kCurvatureLevels = 2;
+constexpr double kCurvatureK = 1.0;
+constexpr double kCurvatureBias = 0.004;
 
 // Settings built in code (not read from a file) get the same checks as those read from one.
 void check_setting(std::string_view name, const SettingValue& value) {
@@ -123,6 +131,10 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   // "Edges between leaves": measured, k gave scene2 20% more leaves for no gain).
   if (criterion.measure == Measure::variance && !criterion.linear) criterion.neighbour_k = std::sqrt(2.0) * criterion.k;
   if (multistage && criterion.measure == Measure::variance && !criterion.linear) add_step_stages(criterion);
+  if (criterion.measure == Measure::variance && !criterion.linear) {
+    criterion.curvature_k = kCurvatureK * criterion.k;
+    criterion.curvature_bias = kCurvatureBias;
+  }
   criterion.retest = settings.retest_after_last_stage;
   return criterion;
 }
@@ -283,6 +295,42 @@ bool linear_differs(const Forest& forest, const NodeStatistics& st, NodeId id, N
     }
   }
   return energy > 2 * noise && energy > 0;
+}
+
+// ---- the curvature test ----------------------------------------------------------------------
+//
+// The display interpolates linearly between leaf centres a leaf's size h apart, so where the light
+// curves it is biased midway by about h^2 E'' / 8 = (E(c - h/2) + E(c + h/2) - 2 E(c)) / 2 along each
+// axis. At a smooth peak (under a lamp) the gradient is zero and the previews, whose quarters differ by
+// that curvature alone (well under their noise at any stage), show nothing; the node's grandparent
+// (4 h wide, ~16 times the hits) sees it. Its cubic from the subtree (polynomial_fit.hpp) gives the
+// second difference and its variance: split where it is beyond k_c of its standard deviations and
+// its bias is more than kCurvatureBias of the light there (docs/criteria.md, "Curvature").
+bool curvature_differs(const Forest& forest, const NodeStatistics& st, NodeId id, double k, double min_bias,
+                       std::uint64_t photon_now) {
+  const Node n = forest.node(id);
+  if (n.is_triangle() || n.depth < kCurvatureLevels) return false;
+  NodeId a = id;
+  for (int i = 0; i < kCurvatureLevels; ++i) a = forest.parent(a);
+  // Patch area 1: the test compares ratios only.
+  const PolynomialFit fit = fit_polynomial(forest, st, a, 1.0, photon_now, 1.0, kLevelFitDegree, kLevelFitDegree);
+  if (!fit.usable) return false;
+  double s, t, s1, t1;
+  n.patch_point(0.5, 0.5, s, t);
+  n.patch_point(1.0, 1.0, s1, t1);
+  const double hs = s1 - s, ht = t1 - t;  // half the node's size
+  const Rgb centre = fit.value(s, t);
+  const PolynomialFit::WeightedPoint along[2][3] = {{{s - hs, t, 0.5}, {s + hs, t, 0.5}, {s, t, -1}},
+                                                    {{s, t - ht, 0.5}, {s, t + ht, 0.5}, {s, t, -1}}};
+  for (const auto& points : along) {
+    Rgb bias, variance;
+    fit.combination(points, 3, bias, variance);
+    for (int ch = 0; ch < kChannels; ++ch)
+      if (centre[ch] > 0 && std::abs(bias[ch]) > min_bias * centre[ch] &&
+          std::abs(bias[ch]) > k * std::sqrt(variance[ch]))
+        return true;
+  }
+  return false;
 }
 
 // ---- the neighbour test -----------------------------------------------------------------------
@@ -453,7 +501,9 @@ bool differs(const Forest& forest, const NodeStatistics& statistics, NodeId id, 
     case Measure::variance:
       if (criterion.linear) return linear_differs(forest, statistics, id, first, photon_now);
       return variance_differs(forest, statistics, first, criterion.k, photon_now) ||
-             (criterion.neighbour_k > 0 && neighbour_differs(forest, statistics, id, criterion.neighbour_k, photon_now));
+             (criterion.neighbour_k > 0 && neighbour_differs(forest, statistics, id, criterion.neighbour_k, photon_now)) ||
+             (criterion.curvature_k > 0 &&
+              curvature_differs(forest, statistics, id, criterion.curvature_k, criterion.curvature_bias, photon_now));
   }
   return false;
 }

@@ -481,6 +481,54 @@ TEST(Steps, LinearLightSplitsAsWithoutThem) {
   EXPECT_LE(extra, 3u);
 }
 
+// ---- the curvature test ----------------------------------------------------------------------
+
+Criterion without_curvature(Criterion c) {
+  c.curvature_k = 0;
+  return c;
+}
+
+// A dome peaked at the centre of a starting cell, (0.375, 0.375): E = 1 - 1.6 r^2, so E'' = -3.2 along
+// each axis and a leaf of size h, interpolated between centres h apart, is biased by ~0.4 h^2 midway:
+// 2.5% at depth 2, 0.63% at depth 3, 0.16% at depth 4 against kCurvatureBias = 0.4%. The peak's cell's
+// four previews are symmetric about it and receive equal shares, so its in-node test sees only noise;
+// its grandparent (the root, all the hits) sees the curvature.
+double dome(double s, double t) { return 1 - 1.6 * ((s - 0.375) * (s - 0.375) + (t - 0.375) * (t - 0.375)); }
+
+// At 2 x 10^6 photons (3 seeds) the leaves around the peak reach depth 4 at least (the rule splits at
+// depth 3, 0.63% > 0.4%, and not at 4; observed 4 and 5), without the rule they stay at depth 3 or less
+// (observed 2: the previews' own test never splits them).
+TEST(Curvature, PeakSplitsWhereThePreviewsShowNothing) {
+  const Criterion with = default_variance();
+  const Criterion without = without_curvature(with);
+  for (std::uint64_t seed : {31, 32, 33}) {
+    const Tree a = refine_grid(dome, 1.0, with, 2000000, seed);
+    const Tree b = refine_grid(dome, 1.0, without, 2000000, seed);
+    for (double ds : {-0.05, 0.05})
+      for (double dt : {-0.05, 0.05}) {
+        EXPECT_GE(leaf_depth(a, 0.375 + ds, 0.375 + dt), 4) << "seed " << seed;
+        EXPECT_LE(leaf_depth(b, 0.375 + ds, 0.375 + dt), 3) << "seed " << seed;
+      }
+  }
+}
+
+// A ramp has no curvature: the cubic's second differences are noise, beyond k of their standard
+// deviations in ~0.16% of each of a test's two directions (normal tails). Over 3 seeds of 3 x 10^6
+// photons (~2200 leaves each) that is a few false splits a seed: observed 6 in all; accept 15.
+TEST(Curvature, LinearLightSplitsAsWithoutIt) {
+  const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
+  const Criterion with = default_variance();
+  const Criterion without = without_curvature(with);
+  std::size_t extra = 0;
+  for (std::uint64_t seed : {21, 22, 23}) {
+    const Tree a = refine_grid(ramp, 1.6, with, 3000000, seed);
+    const Tree b = refine_grid(ramp, 1.6, without, 3000000, seed);
+    extra += (std::max(a.f.size(), b.f.size()) - std::min(a.f.size(), b.f.size())) / 16;
+  }
+  record("curvature_linear_extra_splits", double(extra));
+  EXPECT_LE(extra, 15u);
+}
+
 // Uniform light at the step stages (1000 nodes, exactly 75 or 150 hits each, the weights of the variance
 // test above): a split needs a child 1.5 k = 4.7 standard deviations from the rest. For equal weights
 // that is a child with at most 5 of 75 hits (binomial chance 3.6e-5) or 17 of 150 (~5e-5); the upper

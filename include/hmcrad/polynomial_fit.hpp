@@ -48,6 +48,11 @@ struct PolynomialFit {
   Rgb variance(double s, double t) const;
   // Both at once (one evaluation of the basis).
   void estimate(double s, double t, Rgb& value, Rgb& variance) const;
+  // A linear combination sum_j weight_j E(s_j, t_j) and its variance (a second difference, say).
+  struct WeightedPoint {
+    double s, t, weight;
+  };
+  void combination(const WeightedPoint* points, int count, Rgb& value, Rgb& variance) const;
   // dE/ds and dE/dt at (s, t), per unit patch s, t.
   void gradient(double s, double t, Rgb& ds, Rgb& dt) const;
 };
@@ -87,6 +92,9 @@ inline constexpr std::uint64_t kMinRaisedFitHits = 5000;
 PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, int min_degree,
                              int max_degree);
+// The same with the patch's area given (it only scales the fit: 1 where only ratios matter).
+PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id, double area,
+                             std::uint64_t photons, double watts_per_weight, int min_degree, int max_degree);
 inline PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                                     const Scene& scene, std::uint64_t photons, double watts_per_weight, int degree) {
   return fit_polynomial(forest, statistics, id, scene, photons, watts_per_weight, degree, degree);

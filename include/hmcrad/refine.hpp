@@ -9,6 +9,9 @@
 //                at their shared edge by more than sqrt(2) k (an edge on or near the leaves' boundary).
 //                With +multistage, also at 75 and 150 hits, before the table, previews alone at 1.5 k
 //                (a step inside a leaf with fewer hits than the table's first stage).
+//                Also (without +linear) where the cubic of the node's grandparent says the display's
+//                interpolation across the node is biased by curvature: beyond k of its standard
+//                deviations and 0.4% of the light (a smooth peak, whose previews show nothing).
 //  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
 //  +linear       (with variance) linear elements: a leaf carries the linear fit of its moments where the
 //                predicted gain exceeds the noise (raise_order), and a node splits when its previews
@@ -40,6 +43,10 @@ struct Criterion {
   double step_k = 0;            // the configured table) test the previews alone, at this stricter k:
                                 // a step inside a leaf too dim to reach the table's first stage
                                 // (docs/criteria.md, "Steps inside a leaf")
+  double curvature_k = 0;       // variance: also split where the display's interpolation across the
+  double curvature_bias = 0;    // node is biased by curvature beyond this many standard deviations
+                                // and this fraction of the light (0 = no curvature test;
+                                // docs/criteria.md, "Curvature")
 };
 
 // Whether a method name (as stored in a result) asks for linear elements ("+linear").
