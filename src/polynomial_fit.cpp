@@ -205,20 +205,29 @@ Rgb PolynomialFit::variance(double s, double t) const {
   return var;
 }
 
-void PolynomialFit::estimate(double s, double t, Rgb& value, Rgb& variance) const {
-  double phi[kMaxFitTerms];
-  basis(*this, s, t, phi);
+namespace {
+
+// coef . a and its variance rho |L^-1 a|^2, for a the basis at a point or a combination of points.
+void apply(const PolynomialFit& f, const double* a, Rgb& value, Rgb& variance) {
   value = Rgb{};
   double q = 0;
-  const double* row = inverse_factor.data();
-  for (int i = 0; i < terms; ++i) {
-    value += coef[i] * phi[i];
+  const double* row = f.inverse_factor.data();
+  for (int i = 0; i < f.terms; ++i) {
+    value += f.coef[i] * a[i];
     double x = 0;
-    for (int k = 0; k <= i; ++k) x += row[k] * phi[k];
+    for (int k = 0; k <= i; ++k) x += row[k] * a[k];
     row += i + 1;
     q += x * x;
   }
-  variance = rho * q;
+  variance = f.rho * q;
+}
+
+}  // namespace
+
+void PolynomialFit::estimate(double s, double t, Rgb& value, Rgb& variance) const {
+  double phi[kMaxFitTerms];
+  basis(*this, s, t, phi);
+  apply(*this, phi, value, variance);
 }
 
 void PolynomialFit::combination(const WeightedPoint* points, int count, Rgb& value, Rgb& variance) const {
@@ -228,17 +237,7 @@ void PolynomialFit::combination(const WeightedPoint* points, int count, Rgb& val
     basis(*this, points[j].s, points[j].t, phi);
     for (int i = 0; i < terms; ++i) a[i] += points[j].weight * phi[i];
   }
-  value = Rgb{};
-  double q = 0;
-  const double* row = inverse_factor.data();
-  for (int i = 0; i < terms; ++i) {
-    value += coef[i] * a[i];
-    double x = 0;
-    for (int k = 0; k <= i; ++k) x += row[k] * a[k];
-    row += i + 1;
-    q += x * x;
-  }
-  variance = rho * q;
+  apply(*this, a, value, variance);
 }
 
 void PolynomialFit::gradient(double s, double t, Rgb& ds, Rgb& dt) const {

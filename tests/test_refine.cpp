@@ -467,16 +467,20 @@ TEST(Steps, DimStepInsideALeafSplitsByTheSecondStepStage) {
 // binomial tails, "Observed false-split rates"), 0.4 splits over the three seeds expected. A split
 // adds 16 nodes; at most 3 more splits in all than without the step stages (Poisson(0.4): P(>= 4) <
 // 1e-3), the same photons. At k instead of 1.5 k (~1% a test) it was 12.
-TEST(Steps, LinearLightSplitsAsWithoutThem) {
+// The splits by which two criteria's forests differ on a ramp of +-40% (3 seeds of 3 x 10^6 photons).
+std::size_t ramp_split_difference(const Criterion& with, const Criterion& without) {
   const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
-  const Criterion with = default_variance();
-  const Criterion without = without_steps(with);
   std::size_t extra = 0;
   for (std::uint64_t seed : {21, 22, 23}) {
     const Tree a = refine_grid(ramp, 1.6, with, 3000000, seed);
     const Tree b = refine_grid(ramp, 1.6, without, 3000000, seed);
     extra += (std::max(a.f.size(), b.f.size()) - std::min(a.f.size(), b.f.size())) / 16;
   }
+  return extra;
+}
+
+TEST(Steps, LinearLightSplitsAsWithoutThem) {
+  const std::size_t extra = ramp_split_difference(default_variance(), without_steps(default_variance()));
   record("step_linear_extra_splits", double(extra));
   EXPECT_LE(extra, 3u);
 }
@@ -516,15 +520,7 @@ TEST(Curvature, PeakSplitsWhereThePreviewsShowNothing) {
 // deviations in ~0.16% of each of a test's two directions (normal tails). Over 3 seeds of 3 x 10^6
 // photons (~2200 leaves each) that is a few false splits a seed: observed 6 in all; accept 15.
 TEST(Curvature, LinearLightSplitsAsWithoutIt) {
-  const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
-  const Criterion with = default_variance();
-  const Criterion without = without_curvature(with);
-  std::size_t extra = 0;
-  for (std::uint64_t seed : {21, 22, 23}) {
-    const Tree a = refine_grid(ramp, 1.6, with, 3000000, seed);
-    const Tree b = refine_grid(ramp, 1.6, without, 3000000, seed);
-    extra += (std::max(a.f.size(), b.f.size()) - std::min(a.f.size(), b.f.size())) / 16;
-  }
+  const std::size_t extra = ramp_split_difference(default_variance(), without_curvature(default_variance()));
   record("curvature_linear_extra_splits", double(extra));
   EXPECT_LE(extra, 15u);
 }
