@@ -60,7 +60,8 @@ namespace {
 
 constexpr const char* kAccepted =
     "count, multichannel, variance, each optionally with +multistage (e.g. multichannel+multistage), "
-    "or multistage alone (= count+multistage); variance also with +linear (linear elements)";
+    "or multistage alone (= count+multistage); variance also with +linear (linear elements) or +curvature "
+    "(the curvature test)";
 
 constexpr std::pair<const char*, Measure> kMeasures[] = {
     {"count", Measure::count}, {"multichannel", Measure::multichannel}, {"variance", Measure::variance}};
@@ -94,6 +95,7 @@ void add_step_stages(Criterion& criterion) {
 Criterion parse_criterion(const std::string& method, const RunSettings& settings) {
   bool multistage = false;
   bool have_measure = false;
+  bool curvature = false;
   Criterion criterion;
   std::stringstream parts(method);
   std::string part;
@@ -110,6 +112,11 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
       criterion.linear = true;
       continue;
     }
+    if (part == "curvature") {
+      if (curvature) bad_method(method, "curvature named twice");
+      curvature = true;
+      continue;
+    }
     const auto known = std::find_if(std::begin(kMeasures), std::end(kMeasures),
                                     [&](const auto& entry) { return part == entry.first; });
     if (known == std::end(kMeasures)) bad_method(method, "unknown part '" + part + "'");
@@ -120,6 +127,10 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
 
   if (criterion.linear && criterion.measure != Measure::variance)
     bad_method(method, "+linear needs the variance measure (variance+linear, variance+multistage+linear)");
+  if (curvature && criterion.measure != Measure::variance)
+    bad_method(method, "+curvature needs the variance measure (variance+curvature, variance+multistage+curvature)");
+  if (curvature && criterion.linear)
+    bad_method(method, "+curvature does not combine with +linear (linear elements test previews against their own fit)");
   const std::vector<Stage> table = settings.stages.empty() ? paper_stages() : settings.stages;
   check_setting("stages", table);
   // Without multistage only the table's last (most demanding) stage is used: Tobler et al.'s rule.
@@ -131,7 +142,8 @@ Criterion parse_criterion(const std::string& method, const RunSettings& settings
   // "Edges between leaves": measured, k gave scene2 20% more leaves for no gain).
   if (criterion.measure == Measure::variance && !criterion.linear) criterion.neighbour_k = std::sqrt(2.0) * criterion.k;
   if (multistage && criterion.measure == Measure::variance && !criterion.linear) add_step_stages(criterion);
-  if (criterion.measure == Measure::variance && !criterion.linear) {
+  // Opt-in: on scene1 and scene2 it adds 55-70% leaves for no measurable gain (docs/criteria.md, "Curvature").
+  if (curvature) {
     criterion.curvature_k = kCurvatureK * criterion.k;
     criterion.curvature_bias = kCurvatureBias;
   }

@@ -92,7 +92,7 @@ Setting method_setting() {
       "subdivision method: `uniform` (an a-priori grid of `grid_depth`) or an adaptive criterion "
       "(docs/criteria.md)");
   s.short_flag = 'm';
-  s.valid_text = "`uniform`; `count`, `multichannel` or `variance`, each optionally `+multistage`; `variance` also `+linear`";
+  s.valid_text = "`uniform`; `count`, `multichannel` or `variance`, each optionally `+multistage`; `variance` also `+linear` or `+curvature` (opt-in curvature test)";
   s.check_text = check_method;
   return s;
 }

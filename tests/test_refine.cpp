@@ -487,6 +487,9 @@ TEST(Steps, LinearLightSplitsAsWithoutThem) {
 
 // ---- the curvature test ----------------------------------------------------------------------
 
+// The curvature test is opt-in (+curvature): on scene1 and scene2 it adds leaves for no gain.
+Criterion with_curvature() { return parse_criterion("variance+multistage+curvature", RunSettings{}); }
+
 Criterion without_curvature(Criterion c) {
   c.curvature_k = 0;
   return c;
@@ -503,7 +506,7 @@ double dome(double s, double t) { return 1 - 1.6 * ((s - 0.375) * (s - 0.375) + 
 // depth 3, 0.63% > 0.4%, and not at 4; observed 4 and 5), without the rule they stay at depth 3 or less
 // (observed 2: the previews' own test never splits them).
 TEST(Curvature, PeakSplitsWhereThePreviewsShowNothing) {
-  const Criterion with = default_variance();
+  const Criterion with = with_curvature();
   const Criterion without = without_curvature(with);
   for (std::uint64_t seed : {31, 32, 33}) {
     const Tree a = refine_grid(dome, 1.0, with, 2000000, seed);
@@ -520,9 +523,20 @@ TEST(Curvature, PeakSplitsWhereThePreviewsShowNothing) {
 // deviations in ~0.16% of each of a test's two directions (normal tails). Over 3 seeds of 3 x 10^6
 // photons (~2200 leaves each) that is a few false splits a seed: observed 6 in all; accept 15.
 TEST(Curvature, LinearLightSplitsAsWithoutIt) {
-  const std::size_t extra = ramp_split_difference(default_variance(), without_curvature(default_variance()));
+  const std::size_t extra = ramp_split_difference(with_curvature(), without_curvature(with_curvature()));
   record("curvature_linear_extra_splits", double(extra));
   EXPECT_LE(extra, 15u);
+}
+
+// The default method has no curvature test: on the dome (where the test splits around the peak, above)
+// its forest is the one of +curvature with the test switched off, node for node.
+TEST(Curvature, DefaultMethodHasNone) {
+  EXPECT_EQ(default_variance().curvature_k, 0.0);
+  const Tree a = refine_grid(dome, 1.0, default_variance(), 2000000, 31);
+  const Tree b = refine_grid(dome, 1.0, without_curvature(with_curvature()), 2000000, 31);
+  const Tree c = refine_grid(dome, 1.0, with_curvature(), 2000000, 31);
+  EXPECT_EQ(a.f.nodes(), b.f.nodes());
+  EXPECT_NE(a.f.nodes(), c.f.nodes());  // the comparison can fail: the test changes this forest
 }
 
 // Uniform light at the step stages (1000 nodes, exactly 75 or 150 hits each, the weights of the variance
@@ -746,6 +760,48 @@ TEST(ParseCriterion, UsesTheSettingsTable) {
   settings.stages = {};
   settings.confidence = 0;
   EXPECT_THROW(parse_criterion("variance", settings), InputError);
+}
+
+// +curvature: with variance, in any order, with or without +multistage; the only way to set the
+// curvature test (k = 2 here, kCurvatureK = 1 times it, and the 0.4% bias floor).
+TEST(ParseCriterion, CurvatureIsOptIn) {
+  RunSettings settings;
+  settings.confidence = 0.25;
+  for (const char* name : {"variance+curvature", "curvature+variance", "variance+multistage+curvature",
+                           "curvature+multistage+variance", "multistage+curvature+variance"}) {
+    const Criterion c = parse_criterion(name, settings);
+    EXPECT_EQ(c.measure, Measure::variance) << name;
+    EXPECT_DOUBLE_EQ(c.curvature_k, 2.0) << name;
+    EXPECT_DOUBLE_EQ(c.curvature_bias, 0.004) << name;
+  }
+  EXPECT_EQ(parse_criterion("variance+multistage+curvature", settings).stages,
+            parse_criterion("variance+multistage", settings).stages);
+  for (const char* name : {"count", "multichannel", "variance", "multistage", "count+multistage",
+                           "variance+multistage", "variance+multistage+linear"}) {
+    EXPECT_EQ(parse_criterion(name, settings).curvature_k, 0.0) << name;
+    EXPECT_EQ(parse_criterion(name, settings).curvature_bias, 0.0) << name;
+  }
+  const struct {
+    const char* name;
+    const char* why;
+  } bad[] = {
+      {"variance+curvature+curvature", "curvature named twice"},
+      {"count+curvature", "needs the variance measure"},
+      {"multichannel+multistage+curvature", "needs the variance measure"},
+      {"curvature", "needs the variance measure"},
+      {"variance+linear+curvature", "does not combine with +linear"},
+      {"variance+curvature+", "empty part"},
+  };
+  for (const auto& b : bad) {
+    try {
+      parse_criterion(b.name, settings);
+      ADD_FAILURE() << "accepted '" << b.name << "'";
+    } catch (const InputError& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find(b.why), std::string::npos) << message;
+      EXPECT_NE(message.find("+curvature"), std::string::npos) << message;
+    }
+  }
 }
 
 TEST(ParseCriterion, RejectsOtherNamesListingTheAccepted) {

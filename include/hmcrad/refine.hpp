@@ -9,14 +9,15 @@
 //                at their shared edge by more than sqrt(2) k (an edge on or near the leaves' boundary).
 //                With +multistage, also at 75 and 150 hits, before the table, previews alone at 1.5 k
 //                (a step inside a leaf with fewer hits than the table's first stage).
-//                Also (without +linear) where the cubic of the node's grandparent says the display's
-//                interpolation across the node is biased by curvature: beyond k of its standard
-//                deviations and 0.4% of the light (a smooth peak, whose previews show nothing).
 //  +multistage   test at each stage of a table (hits, threshold) in order instead of only (4800, 6%).
 //  +linear       (with variance) linear elements: a leaf carries the linear fit of its moments where the
 //                predicted gain exceeds the noise (raise_order), and a node splits when its previews
 //                differ by more than k standard errors from what the node's own linear fit predicts
 //                for them (docs/criteria.md, "Linear elements").
+//  +curvature    (with variance, not +linear; opt-in) also split where the cubic of the node's
+//                grandparent says the display's interpolation across the node is biased by curvature:
+//                beyond k of its standard deviations and 0.4% of the light (a smooth peak, whose
+//                previews show nothing; docs/criteria.md, "Curvature").
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -43,7 +44,7 @@ struct Criterion {
   double step_k = 0;            // the configured table) test the previews alone, at this stricter k:
                                 // a step inside a leaf too dim to reach the table's first stage
                                 // (docs/criteria.md, "Steps inside a leaf")
-  double curvature_k = 0;       // variance: also split where the display's interpolation across the
+  double curvature_k = 0;       // +curvature: also split where the display's interpolation across the
   double curvature_bias = 0;    // node is biased by curvature beyond this many standard deviations
                                 // and this fraction of the light (0 = no curvature test;
                                 // docs/criteria.md, "Curvature")
@@ -68,7 +69,8 @@ std::vector<Stage> single_stage();
 // hits has relative standard deviation sigma = sqrt(3/n), so threshold = sigma / sqrt(c).
 std::vector<Stage> chebyshev_stages(double confidence, const std::vector<std::uint64_t>& hits);
 
-// "count", "multichannel", "variance", each optionally "+multistage". Throws InputError naming the
+// "count", "multichannel", "variance", each optionally "+multistage"; "variance" also "+linear" or
+// "+curvature" (the parts in any order). Throws InputError naming the
 // accepted values. ("uniform" is not a criterion: the run handles it.)
 Criterion parse_criterion(const std::string& method, const RunSettings& settings);
 
