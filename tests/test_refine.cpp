@@ -467,18 +467,76 @@ TEST(Steps, DimStepInsideALeafSplitsByTheSecondStepStage) {
 // binomial tails, "Observed false-split rates"), 0.4 splits over the three seeds expected. A split
 // adds 16 nodes; at most 3 more splits in all than without the step stages (Poisson(0.4): P(>= 4) <
 // 1e-3), the same photons. At k instead of 1.5 k (~1% a test) it was 12.
-TEST(Steps, LinearLightSplitsAsWithoutThem) {
+// The splits by which two criteria's forests differ on a ramp of +-40% (3 seeds of 3 x 10^6 photons).
+std::size_t ramp_split_difference(const Criterion& with, const Criterion& without) {
   const auto ramp = [](double s, double t) { return 1 + 0.8 * (s - 0.5) + 0.4 * (t - 0.5); };
-  const Criterion with = default_variance();
-  const Criterion without = without_steps(with);
   std::size_t extra = 0;
   for (std::uint64_t seed : {21, 22, 23}) {
     const Tree a = refine_grid(ramp, 1.6, with, 3000000, seed);
     const Tree b = refine_grid(ramp, 1.6, without, 3000000, seed);
     extra += (std::max(a.f.size(), b.f.size()) - std::min(a.f.size(), b.f.size())) / 16;
   }
+  return extra;
+}
+
+TEST(Steps, LinearLightSplitsAsWithoutThem) {
+  const std::size_t extra = ramp_split_difference(default_variance(), without_steps(default_variance()));
   record("step_linear_extra_splits", double(extra));
   EXPECT_LE(extra, 3u);
+}
+
+// ---- the curvature test ----------------------------------------------------------------------
+
+// The curvature test is opt-in (+curvature): on scene1 and scene2 it adds leaves for no gain.
+Criterion with_curvature() { return parse_criterion("variance+multistage+curvature", RunSettings{}); }
+
+Criterion without_curvature(Criterion c) {
+  c.curvature_k = 0;
+  return c;
+}
+
+// A dome peaked at the centre of a starting cell, (0.375, 0.375): E = 1 - 1.6 r^2, so E'' = -3.2 along
+// each axis and a leaf of size h, interpolated between centres h apart, is biased by ~0.4 h^2 midway:
+// 2.5% at depth 2, 0.63% at depth 3, 0.16% at depth 4 against kCurvatureBias = 0.4%. The peak's cell's
+// four previews are symmetric about it and receive equal shares, so its in-node test sees only noise;
+// its grandparent (the root, all the hits) sees the curvature.
+double dome(double s, double t) { return 1 - 1.6 * ((s - 0.375) * (s - 0.375) + (t - 0.375) * (t - 0.375)); }
+
+// At 2 x 10^6 photons (3 seeds) the leaves around the peak reach depth 4 at least (the rule splits at
+// depth 3, 0.63% > 0.4%, and not at 4; observed 4 and 5), without the rule they stay at depth 3 or less
+// (observed 2: the previews' own test never splits them).
+TEST(Curvature, PeakSplitsWhereThePreviewsShowNothing) {
+  const Criterion with = with_curvature();
+  const Criterion without = without_curvature(with);
+  for (std::uint64_t seed : {31, 32, 33}) {
+    const Tree a = refine_grid(dome, 1.0, with, 2000000, seed);
+    const Tree b = refine_grid(dome, 1.0, without, 2000000, seed);
+    for (double ds : {-0.05, 0.05})
+      for (double dt : {-0.05, 0.05}) {
+        EXPECT_GE(leaf_depth(a, 0.375 + ds, 0.375 + dt), 4) << "seed " << seed;
+        EXPECT_LE(leaf_depth(b, 0.375 + ds, 0.375 + dt), 3) << "seed " << seed;
+      }
+  }
+}
+
+// A ramp has no curvature: the cubic's second differences are noise, beyond k of their standard
+// deviations in ~0.16% of each of a test's two directions (normal tails). Over 3 seeds of 3 x 10^6
+// photons (~2200 leaves each) that is a few false splits a seed: observed 6 in all; accept 15.
+TEST(Curvature, LinearLightSplitsAsWithoutIt) {
+  const std::size_t extra = ramp_split_difference(with_curvature(), without_curvature(with_curvature()));
+  record("curvature_linear_extra_splits", double(extra));
+  EXPECT_LE(extra, 15u);
+}
+
+// The default method has no curvature test: on the dome (where the test splits around the peak, above)
+// its forest is the one of +curvature with the test switched off, node for node.
+TEST(Curvature, DefaultMethodHasNone) {
+  EXPECT_EQ(default_variance().curvature_k, 0.0);
+  const Tree a = refine_grid(dome, 1.0, default_variance(), 2000000, 31);
+  const Tree b = refine_grid(dome, 1.0, without_curvature(with_curvature()), 2000000, 31);
+  const Tree c = refine_grid(dome, 1.0, with_curvature(), 2000000, 31);
+  EXPECT_EQ(a.f.nodes(), b.f.nodes());
+  EXPECT_NE(a.f.nodes(), c.f.nodes());  // the comparison can fail: the test changes this forest
 }
 
 // Uniform light at the step stages (1000 nodes, exactly 75 or 150 hits each, the weights of the variance
@@ -702,6 +760,48 @@ TEST(ParseCriterion, UsesTheSettingsTable) {
   settings.stages = {};
   settings.confidence = 0;
   EXPECT_THROW(parse_criterion("variance", settings), InputError);
+}
+
+// +curvature: with variance, in any order, with or without +multistage; the only way to set the
+// curvature test (k = 2 here, kCurvatureK = 1 times it, and the 0.4% bias floor).
+TEST(ParseCriterion, CurvatureIsOptIn) {
+  RunSettings settings;
+  settings.confidence = 0.25;
+  for (const char* name : {"variance+curvature", "curvature+variance", "variance+multistage+curvature",
+                           "curvature+multistage+variance", "multistage+curvature+variance"}) {
+    const Criterion c = parse_criterion(name, settings);
+    EXPECT_EQ(c.measure, Measure::variance) << name;
+    EXPECT_DOUBLE_EQ(c.curvature_k, 2.0) << name;
+    EXPECT_DOUBLE_EQ(c.curvature_bias, 0.004) << name;
+  }
+  EXPECT_EQ(parse_criterion("variance+multistage+curvature", settings).stages,
+            parse_criterion("variance+multistage", settings).stages);
+  for (const char* name : {"count", "multichannel", "variance", "multistage", "count+multistage",
+                           "variance+multistage", "variance+multistage+linear"}) {
+    EXPECT_EQ(parse_criterion(name, settings).curvature_k, 0.0) << name;
+    EXPECT_EQ(parse_criterion(name, settings).curvature_bias, 0.0) << name;
+  }
+  const struct {
+    const char* name;
+    const char* why;
+  } bad[] = {
+      {"variance+curvature+curvature", "curvature named twice"},
+      {"count+curvature", "needs the variance measure"},
+      {"multichannel+multistage+curvature", "needs the variance measure"},
+      {"curvature", "needs the variance measure"},
+      {"variance+linear+curvature", "does not combine with +linear"},
+      {"variance+curvature+", "empty part"},
+  };
+  for (const auto& b : bad) {
+    try {
+      parse_criterion(b.name, settings);
+      ADD_FAILURE() << "accepted '" << b.name << "'";
+    } catch (const InputError& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find(b.why), std::string::npos) << message;
+      EXPECT_NE(message.find("+curvature"), std::string::npos) << message;
+    }
+  }
 }
 
 TEST(ParseCriterion, RejectsOtherNamesListingTheAccepted) {
