@@ -3,6 +3,7 @@
 
 #include <dlfcn.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -15,6 +16,7 @@
 #include "hmcrad/digest.hpp"
 #include "hmcrad/errors.hpp"
 #include "hmcrad/mesh_importer.hpp"
+#include "hmcrad/obj_reader.hpp"
 
 namespace hmcrad {
 
@@ -50,9 +52,26 @@ ImportMeshFunction load_importer() {
                    "); reinstall hmcrad, or set HMCRAD_IMPORTER to the module's path");
 }
 
+bool has_obj_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".obj";
+}
+
 }  // namespace
 
 MeshData read_mesh_file(const std::string& path, const MeshReadOptions& options) {
+  // Plain OBJ files, the large scenes' usual format, are read here in one pass; anything else, and any
+  // OBJ file outside that subset or with something wrong, by assimp (obj_reader.hpp).
+  if (has_obj_extension(path))
+    if (std::optional<MeshData> plain = read_plain_obj(path, options)) {
+      for (MeshFileDigest& file : plain->files) file.sha256 = sha256_file(file.path);
+      return std::move(*plain);
+    }
+  return import_mesh_file(path, options);
+}
+
+MeshData import_mesh_file(const std::string& path, const MeshReadOptions& options) {
   ImportMeshFunction import = nullptr;
   try {
     static const ImportMeshFunction loaded = load_importer();  // once: dlopen is not free

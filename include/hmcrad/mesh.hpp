@@ -2,6 +2,8 @@
 // Triangle meshes from model files (OBJ+MTL, PLY, glTF 2.0/GLB, STL, ... through assimp): reading and
 // checking what the importer hands back, and the digest of every file it read. Turning the triangles
 // into scene elements is chart.hpp's job; placing them in a scene is the [[mesh]] section of scene.cpp.
+#include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -39,6 +41,25 @@ struct MeshData {
 // patch indices stay int32 and a corrupt count is caught before memory runs out.
 inline constexpr std::size_t kMaxMeshTriangles = std::size_t(1) << 26;
 
+// A float as the decimal number the file most likely wrote (the shortest that reads back as the same
+// float): Kd 0.8 is 0.8, not 0.800000011920929, so a mesh scene matches its hand-written twin exactly.
+// Every reader of model files converts the floats it has parsed this way.
+inline double file_decimal(float x) {
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, x).ptr;
+  double out = x;
+  std::from_chars(text, end, out);
+  return out;
+}
+
+// Edges whose cross product is below this fraction of |e1||e2| make a degenerate triangle (the same
+// bound the scene reader applies to parallelograms).
+inline constexpr double kDegenerateSine = 1e-9;
+inline bool is_degenerate(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 e1 = b - a, e2 = c - a;
+  return !(length(cross(e1, e2)) > kDegenerateSine * length(e1) * length(e2)) || length(e1) == 0 || length(e2) == 0;
+}
+
 // Reads and checks a model file. Throws InputError("FILE: what is wrong") on anything the importer
 // rejects and on empty meshes, non-finite vertices, bad indices, degenerate triangles (unless
 // `skip_degenerate`, which drops and counts them), absurd counts and material colours outside [0, 1].
@@ -46,6 +67,8 @@ struct MeshReadOptions {
   bool skip_degenerate = false;
 };
 MeshData read_mesh_file(const std::string& path, const MeshReadOptions& options = {});
+// The same through assimp alone (read_mesh_file reads plain OBJ files itself: obj_reader.hpp).
+MeshData import_mesh_file(const std::string& path, const MeshReadOptions& options = {});
 
 // SHA-256 of a file's bytes, as 64 hex digits (OpenSSL). Throws InputError("FILE: ...") if unreadable.
 std::string sha256_file(const std::string& path);

@@ -47,9 +47,6 @@ namespace hmcrad {
 
 namespace {
 
-// Edges whose cross product is below this fraction of |e1||e2| make a degenerate triangle (the same
-// bound the scene reader applies to parallelograms).
-constexpr double kDegenerateSine = 1e-9;
 // Node hierarchies deeper than this are taken as a cycle or a corrupt file.
 constexpr int kMaxNodeDepth = 256;
 
@@ -59,15 +56,7 @@ std::string format(double x) {
   return out.str();
 }
 
-// A float as the decimal number the file most likely wrote (the shortest that reads back as the same
-// float): Kd 0.8 is 0.8, not 0.800000011920929, so a mesh scene matches its hand-written twin exactly.
-double decimal(float x) {
-  char text[32];
-  const auto end = std::to_chars(text, text + sizeof text, x).ptr;
-  double out = x;
-  std::from_chars(text, end, out);
-  return out;
-}
+double decimal(float x) { return file_decimal(x); }
 
 Vec3 decimal(const aiVector3D& v) { return {decimal(v.x), decimal(v.y), decimal(v.z)}; }
 
@@ -317,8 +306,7 @@ class Reader {
         if (!is_finite(corner[k])) fail(what + " face " + std::to_string(f) + " is not finite after its node's transform");
       }
       if (mirrored) std::swap(corner[1], corner[2]);
-      const Vec3 e1 = corner[1] - corner[0], e2 = corner[2] - corner[0];
-      if (!(length(cross(e1, e2)) > kDegenerateSine * length(e1) * length(e2)) || length(e1) == 0 || length(e2) == 0) {
+      if (is_degenerate(corner[0], corner[1], corner[2])) {
         if (options_.skip_degenerate) { ++skipped_degenerate_; continue; }
         fail(what + " face " + std::to_string(f) + " is degenerate (zero area, corners " + format(corner[0]) + " " +
              format(corner[1]) + " " + format(corner[2]) + "); fix the model, or set skip_degenerate = true in [[mesh]]");

@@ -1,0 +1,293 @@
+// Plain OBJ files without assimp (obj_reader.hpp). Every branch that meets something outside the subset
+// returns nothing, and the file goes to assimp: the subset's rules are where this reader and assimp's
+// are known to agree (ObjReaderTest compares them on every OBJ model the tests use).
+#include "hmcrad/obj_reader.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <unordered_map>
+#include <vector>
+
+namespace hmcrad {
+
+namespace {
+
+// 10^-k as the nearest double, as the literals assimp scales its fraction digits by.
+constexpr double kTenToMinus[16] = {0,     1e-1,  1e-2,  1e-3,  1e-4,  1e-5,  1e-6,  1e-7,
+                                    1e-8,  1e-9,  1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15};
+constexpr int kFractionDigits = 15;  // assimp's limit: digits after these are skipped
+constexpr int kIntegerDigits = 18;   // fits in uint64 without overflow, which assimp turns into 0
+
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+std::optional<std::string> read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return std::nullopt;
+  return text;
+}
+
+// A line's whitespace-separated words (space or tab); at most kMaxWords, else `overflow`.
+struct Words {
+  static constexpr int kMaxWords = 8;
+  std::string_view word[kMaxWords];
+  int count = 0;
+  bool overflow = false;
+  explicit Words(std::string_view line) {
+    std::size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i == line.size()) break;
+      std::size_t j = i;
+      while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+      if (count == kMaxWords) {
+        overflow = true;
+        return;
+      }
+      word[count++] = line.substr(i, j - i);
+      i = j;
+    }
+  }
+};
+
+// Splits `text` into lines for `each(line)`, which returns false to give up. Lines end at "\n" (a
+// "\r" before it is dropped); a lone "\r", a NUL, a line continued with "\", a byte-order mark or a line
+// starting with whitespace gives up too (assimp's handling of them is not this subset's).
+template <class Each>
+bool for_each_line(std::string_view text, Each each) {
+  if (text.size() >= 2 && ((unsigned char)text[0] >= 0xfe || (unsigned char)text[0] == 0xef)) return false;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(start, end - start);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    start = end + 1;
+    if (line.empty()) continue;
+    if (line.find('\r') != std::string_view::npos || line.find('\0') != std::string_view::npos) return false;
+    if (line.front() == ' ' || line.front() == '\t' || line.back() == '\\') return false;
+    if (line.front() == '#') continue;
+    if (!each(line)) return false;
+  }
+  return true;
+}
+
+bool numbers(const Words& w, int first, int n, float* out) {
+  if (w.overflow || w.count != first + n) return false;
+  for (int i = 0; i < n; ++i) {
+    const std::optional<float> x = parse_obj_number(w.word[first + i]);
+    if (!x) return false;
+    out[i] = *x;
+  }
+  return true;
+}
+
+// An OBJ index (1-based, or negative: relative to the `count` read so far) as a 0-based one; -1 if it
+// is malformed or 0 or before the first element.
+std::int64_t index(std::string_view s, std::int64_t count) {
+  const bool negative = !s.empty() && s.front() == '-';
+  if (negative) s.remove_prefix(1);
+  if (s.empty() || s.size() > 9) return -1;
+  std::int64_t v = 0;
+  for (char c : s) {
+    if (!is_digit(c)) return -1;
+    v = v * 10 + (c - '0');
+  }
+  if (v == 0) return -1;
+  return negative ? (count - v >= 0 ? count - v : -1) : v - 1;
+}
+
+struct Material {
+  std::string name;
+  float kd[3];
+  float ke[3] = {0, 0, 0};
+  bool has_kd = false;
+};
+
+// The MTL subset: newmtl, Kd and Ke (read), Ka, Ks, Tf, Ns, Ni, d, Tr and illum (not used here; only
+// checked to be numbers), map_* with one file name (textures, not read). Every property after a newmtl; names unique; reflectances in [0, 1].
+std::optional<std::vector<Material>> read_mtl(std::string_view text) {
+  std::vector<Material> out;
+  const bool ok = for_each_line(text, [&](std::string_view line) {
+    const Words w(line);
+    if (w.overflow || w.count == 0) return false;
+    const std::string_view key = w.word[0];
+    if (key == "newmtl") {
+      if (w.count != 2) return false;
+      for (const Material& m : out)
+        if (m.name == w.word[1]) return false;
+      out.push_back({std::string(w.word[1]), {0, 0, 0}});
+      return true;
+    }
+    if (out.empty()) return false;
+    Material& m = out.back();
+    float v[3];
+    if (key == "Kd") {
+      if (!numbers(w, 1, 3, m.kd) || m.has_kd) return false;
+      m.has_kd = true;
+      return m.kd[0] <= 1 && m.kd[1] <= 1 && m.kd[2] <= 1 && m.kd[0] >= 0 && m.kd[1] >= 0 && m.kd[2] >= 0;
+    }
+    if (key == "Ke") return numbers(w, 1, 3, m.ke) && m.ke[0] >= 0 && m.ke[1] >= 0 && m.ke[2] >= 0;
+    if (key == "Ka" || key == "Ks" || key == "Tf") return numbers(w, 1, 3, v);
+    if (key == "Ns" || key == "Ni" || key == "d" || key == "Tr") return numbers(w, 1, 1, v);
+    if (key.substr(0, 4) == "map_") return w.count == 2;  // textures, not read
+    if (key == "illum") return w.count == 2 && w.word[1].find_first_not_of("0123456789") == std::string_view::npos;
+    return false;
+  });
+  if (!ok) return std::nullopt;
+  for (const Material& m : out)
+    if (!m.has_kd) return std::nullopt;
+  return out;
+}
+
+struct Face {
+  std::int64_t v[3], t[3], n[3];  // 0-based; -1 where the corners give none
+  int material;
+};
+
+// A corner "v", "v/t", "v//n" or "v/t/n"; its form is 0-3 in that order, -1 if malformed.
+int corner(std::string_view s, std::int64_t counts[3], std::int64_t& v, std::int64_t& t, std::int64_t& n) {
+  const std::size_t a = s.find('/');
+  v = index(s.substr(0, a), counts[0]);
+  t = n = -1;
+  if (v < 0) return -1;
+  if (a == std::string_view::npos) return 0;
+  const std::size_t b = s.find('/', a + 1);
+  const std::string_view ts = s.substr(a + 1, b == std::string_view::npos ? std::string_view::npos : b - a - 1);
+  if (b == std::string_view::npos) return (t = index(ts, counts[1])) < 0 ? -1 : 1;
+  n = index(s.substr(b + 1), counts[2]);
+  if (n < 0) return -1;
+  if (ts.empty()) return 2;
+  return (t = index(ts, counts[1])) < 0 ? -1 : 3;
+}
+
+}  // namespace
+
+std::optional<float> parse_obj_number(std::string_view s) {
+  std::size_t i = 0;
+  const bool negative = i < s.size() && s[i] == '-';
+  if (i < s.size() && (s[i] == '-' || s[i] == '+')) ++i;
+  std::uint64_t whole = 0;
+  int digits = 0;
+  for (; i < s.size() && is_digit(s[i]); ++i, ++digits) {
+    if (digits == kIntegerDigits) return std::nullopt;
+    whole = whole * 10 + std::uint64_t(s[i] - '0');
+  }
+  float f = float(whole);
+  if (i < s.size() && s[i] == '.') {
+    ++i;
+    std::uint64_t fraction = 0;
+    int kept = 0;
+    for (; i < s.size() && is_digit(s[i]); ++i)
+      if (kept < kFractionDigits) fraction = fraction * 10 + std::uint64_t(s[i] - '0'), ++kept;
+    if (kept == 0 && digits == 0) return std::nullopt;
+    if (kept) f += float(double(fraction) * kTenToMinus[kept]);
+  } else if (digits == 0) {
+    return std::nullopt;
+  }
+  if (i != s.size()) return std::nullopt;
+  return negative ? -f : f;
+}
+
+std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOptions& options) {
+  const std::optional<std::string> text = read_file(path);
+  if (!text) return std::nullopt;
+  std::vector<Vec3> vertices;
+  std::int64_t counts[3] = {0, 0, 0};  // v, vt, vn so far
+  std::vector<Face> faces;
+  std::vector<Material> materials;
+  std::string mtl_path;
+  std::vector<std::string> objects;
+  int material = 0;  // assimp's DefaultMaterial until a usemtl
+  const bool ok = for_each_line(*text, [&](std::string_view line) {
+    const Words w(line);
+    if (w.overflow || w.count == 0) return false;
+    const std::string_view key = w.word[0];
+    float p[3];
+    if (key == "v") {
+      if (!numbers(w, 1, 3, p)) return false;
+      vertices.push_back({file_decimal(p[0]), file_decimal(p[1]), file_decimal(p[2])});
+      ++counts[0];
+      return true;
+    }
+    if (key == "f") {
+      if (w.count != 4) return false;
+      Face face{};
+      face.material = material;
+      int form = -2;
+      for (int k = 0; k < 3; ++k) {
+        const int f = corner(w.word[1 + k], counts, face.v[k], face.t[k], face.n[k]);
+        if (f < 0 || (form != -2 && f != form)) return false;
+        form = f;
+      }
+      faces.push_back(face);
+      return true;
+    }
+    if (key == "vt") {
+      ++counts[1];
+      return numbers(w, 1, 2, p) || numbers(w, 1, 3, p);
+    }
+    if (key == "vn") {
+      ++counts[2];
+      return numbers(w, 1, 3, p);
+    }
+    if (key == "usemtl") {
+      if (w.count != 2) return false;
+      for (std::size_t m = 0; m < materials.size(); ++m)
+        if (materials[m].name == w.word[1]) {
+          material = int(m) + 1;
+          return true;
+        }
+      return false;  // no MTL read yet, or a name it does not define: assimp invents a material
+    }
+    if (key == "mtllib") {
+      if (w.count != 2 || !mtl_path.empty()) return false;
+      mtl_path = (std::filesystem::path(path).parent_path() / std::string(w.word[1])).lexically_normal().string();
+      const std::optional<std::string> mtl = read_file(mtl_path);
+      if (!mtl) return false;
+      std::optional<std::vector<Material>> read = read_mtl(*mtl);
+      if (!read) return false;
+      materials = std::move(*read);
+      return true;
+    }
+    if (key == "o") {
+      // Assimp puts the faces after a repeated object name into the first object of that name.
+      if (w.count != 2) return false;
+      for (const std::string& o : objects)
+        if (o == w.word[1]) return false;
+      objects.emplace_back(w.word[1]);
+      return true;
+    }
+    if (key == "g" || key == "s") return w.count == 2;
+    return false;
+  });
+  if (!ok || faces.empty()) return std::nullopt;
+
+  MeshData out;
+  out.materials.push_back({"DefaultMaterial", std::nullopt, Rgb()});
+  for (const Material& m : materials)
+    out.materials.push_back({m.name, Rgb(file_decimal(m.kd[0]), file_decimal(m.kd[1]), file_decimal(m.kd[2])),
+                             Rgb(file_decimal(m.ke[0]), file_decimal(m.ke[1]), file_decimal(m.ke[2]))});
+  if (faces.size() > kMaxMeshTriangles) return std::nullopt;
+  out.triangles.reserve(faces.size());
+  for (const Face& f : faces) {
+    for (int k = 0; k < 3; ++k)
+      if (f.v[k] >= counts[0] || f.t[k] >= counts[1] || f.n[k] >= counts[2]) return std::nullopt;
+    const Vec3 &a = vertices[f.v[0]], &b = vertices[f.v[1]], &c = vertices[f.v[2]];
+    if (is_degenerate(a, b, c)) {
+      if (!options.skip_degenerate) return std::nullopt;  // assimp's path names the face
+      ++out.skipped_degenerate;
+      continue;
+    }
+    out.triangles.push_back({a, b, c, f.material});
+  }
+  if (out.triangles.empty()) return std::nullopt;
+  out.files.push_back({std::filesystem::path(path).lexically_normal().string(), ""});
+  if (!mtl_path.empty()) out.files.push_back({mtl_path, ""});
+  return out;
+}
+
+}  // namespace hmcrad
