@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <numeric>
 #include <span>
 #include <unordered_map>
@@ -34,31 +35,85 @@ class Groups {
   std::vector<std::size_t> parent_, size_;
 };
 
+bool position_less(const Vec3& a, const Vec3& b) { return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z; }
+
 struct Welded {
   std::vector<Vec3> points;
   std::vector<std::array<std::uint32_t, 3>> faces;
 };
 
-// Vertex ids by exact position: sort the corners, equal neighbours share an id (sorting measured about
-// 10x faster than a hash map on the 300,000 corners of the office).
-Welded weld(const std::vector<MeshTriangle>& triangles) {
+// Vertex ids by exact position, numbered in the order of the positions sorted by x, then y, then z,
+// the first corner in that order giving a position's value: sort the corners, equal neighbours share
+// an id (sorting measured about 10x faster than std::unordered_map on the 300,000 corners of the office).
+Welded weld_by_sorting(const std::vector<MeshTriangle>& triangles) {
   Welded w;
   std::vector<std::pair<Vec3, std::uint32_t>> corners;  // position, corner number (3 f + k)
   corners.reserve(triangles.size() * 3);
   for (std::size_t f = 0; f < triangles.size(); ++f)
     for (const Vec3* p : {&triangles[f].a, &triangles[f].b, &triangles[f].c})
       corners.push_back({*p, static_cast<std::uint32_t>(corners.size())});
-  const auto less = [](const auto& l, const auto& r) {
-    const Vec3 &a = l.first, &b = r.first;
-    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
-  };
-  std::sort(corners.begin(), corners.end(), less);
+  std::sort(corners.begin(), corners.end(), [](const auto& l, const auto& r) { return position_less(l.first, r.first); });
   w.faces.resize(triangles.size());
   for (std::size_t i = 0; i < corners.size(); ++i) {
     if (i == 0 || !(corners[i].first == corners[i - 1].first)) w.points.push_back(corners[i].first);
     const std::uint32_t c = corners[i].second;
     w.faces[c / 3][c % 3] = static_cast<std::uint32_t>(w.points.size() - 1);
   }
+  return w;
+}
+
+std::array<std::uint64_t, 3> bits(const Vec3& p) {
+  std::array<std::uint64_t, 3> b;
+  std::memcpy(b.data(), &p.x, 8), std::memcpy(b.data() + 1, &p.y, 8), std::memcpy(b.data() + 2, &p.z, 8);
+  return b;
+}
+
+// The same welding and numbering, with only the distinct positions sorted: the corners go through an
+// open-addressing table keyed by their bits (the office: 62,000 distinct of 300,000 corners; sorting
+// every corner was most of the charts' time). Equal bits are equal doubles and the reverse holds but
+// for -0 and +0 (and NaN): a mesh with either keeps weld_by_sorting, whose choice of value among
+// equal positions follows the sort.
+Welded weld(const std::vector<MeshTriangle>& triangles) {
+  for (const MeshTriangle& t : triangles)
+    for (const Vec3* p : {&t.a, &t.b, &t.c})
+      for (double x : {p->x, p->y, p->z})
+        if (x == 0 ? std::signbit(x) : !std::isfinite(x)) return weld_by_sorting(triangles);
+  const std::size_t corners = triangles.size() * 3;
+  std::size_t size = 16;
+  while (size < 2 * corners) size *= 2;
+  std::vector<std::uint32_t> table(size, 0);  // distinct position + 1; 0 is empty
+  std::vector<Vec3> distinct;
+  std::vector<std::array<std::uint64_t, 3>> keys;
+  std::vector<std::uint32_t> id(corners);  // corner -> distinct position, in order of first use
+  for (std::size_t c = 0; c < corners; ++c) {
+    const MeshTriangle& t = triangles[c / 3];
+    const Vec3& p = c % 3 == 0 ? t.a : c % 3 == 1 ? t.b : t.c;
+    const std::array<std::uint64_t, 3> k = bits(p);
+    std::uint64_t h = (k[0] * 0x9e3779b97f4a7c15ull) ^ (k[1] * 0xc2b2ae3d27d4eb4full) ^ (k[2] * 0x165667b19e3779f9ull);
+    h ^= h >> 29;
+    for (std::size_t slot = h & (size - 1);; slot = (slot + 1) & (size - 1)) {
+      if (table[slot] == 0) {
+        distinct.push_back(p);
+        keys.push_back(k);
+        table[slot] = static_cast<std::uint32_t>(distinct.size());
+        id[c] = table[slot] - 1;
+        break;
+      }
+      if (keys[table[slot] - 1] == k) {
+        id[c] = table[slot] - 1;
+        break;
+      }
+    }
+  }
+  std::vector<std::uint32_t> order(distinct.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t l, std::uint32_t r) { return position_less(distinct[l], distinct[r]); });
+  std::vector<std::uint32_t> rank(distinct.size());
+  Welded w;
+  w.points.resize(distinct.size());
+  for (std::size_t i = 0; i < order.size(); ++i) rank[order[i]] = static_cast<std::uint32_t>(i), w.points[i] = distinct[order[i]];
+  w.faces.resize(triangles.size());
+  for (std::size_t c = 0; c < corners; ++c) w.faces[c / 3][c % 3] = rank[id[c]];
   return w;
 }
 
@@ -110,11 +165,8 @@ double face_area(const Welded& w, std::size_t f) {
 // smallest corner, edge_u to the next corner, edge_v to the previous (so cross(edge_u, edge_v) is the
 // faces' normal).
 Shape canonical(const std::vector<Vec3>& corners, ShapeKind kind) {
-  const auto less = [](const Vec3& a, const Vec3& b) {
-    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
-  };
   const std::size_t n = corners.size();
-  const std::size_t k = std::min_element(corners.begin(), corners.end(), less) - corners.begin();
+  const std::size_t k = std::min_element(corners.begin(), corners.end(), position_less) - corners.begin();
   const Vec3 o = corners[k];
   return {o, corners[(k + 1) % n] - o, corners[(k + n - 1) % n] - o, kind};
 }
@@ -134,6 +186,20 @@ bool merge(const Welded& w, std::span<const std::uint32_t> faces, const Vec3& no
   if (std::abs(area - s.area()) > 1e-9 * s.area() || dot(s.normal(), normal) < 1 - kChartAngle) return false;
   out = s;
   return true;
+}
+
+// The uses in the order of their keys, by two counting passes (the larger vertex, then stably the
+// smaller): the order among uses of one edge does not matter to the joins below.
+template <class Use>
+void sort_by_key(std::vector<Use>& uses, std::size_t points) {
+  std::vector<Use> other(uses.size());
+  for (const int shift : {0, 32}) {
+    std::vector<std::uint32_t> start(points + 1, 0);
+    for (const Use& u : uses) ++start[((u.key >> shift) & 0xffffffffu) + 1];
+    for (std::size_t v = 1; v <= points; ++v) start[v] += start[v - 1];
+    for (const Use& u : uses) other[start[(u.key >> shift) & 0xffffffffu]++] = u;
+    uses.swap(other);
+  }
 }
 
 }  // namespace
@@ -169,7 +235,7 @@ std::vector<Chart> build_charts(const std::vector<MeshTriangle>& triangles) {
       const std::uint32_t a = w.faces[f][k], b = w.faces[f][(k + 1) % 3];
       if (a != b) uses.push_back({edge_key(std::min(a, b), std::max(a, b)), static_cast<std::uint32_t>(f), a < b});
     }
-  std::sort(uses.begin(), uses.end(), [](const Use& l, const Use& r) { return l.key < r.key; });
+  sort_by_key(uses, w.points.size());
   const double cos_angle = std::cos(kChartAngle);
   Groups groups(n);
   for (std::size_t i = 0; i + 1 < uses.size(); ++i) {

@@ -89,6 +89,17 @@ TEST(Charts, TwoTrianglesAndAFineGridGiveTheSameParallelogram) {
   EXPECT_NEAR(fine[0].shape.normal().y, 1.0, 1e-15);  // the faces' front
 }
 
+TEST(Charts, MinusZeroWeldsWithPlusZero) {
+  // Equal positions weld whatever the sign of a zero coordinate, as they compare equal: the weld's
+  // table of bits must not keep them apart (the two triangles then stay two charts).
+  std::vector<MeshTriangle> t = grid_triangles(1, 4);
+  ASSERT_EQ(t[1].a, Vec3(0, 0, 0));
+  t[1].a = Vec3(-0.0, 0, -0.0);
+  const std::vector<Chart> charts = build_charts(t);
+  ASSERT_EQ(charts.size(), 1u);
+  EXPECT_EQ(charts[0].shape.kind, ShapeKind::parallelogram);
+}
+
 TEST(Charts, LShapeStaysTriangles) {
   std::vector<MeshTriangle> t = grid_triangles(2, 2);
   t.erase(t.begin() + 6, t.end());  // three of the four cells: an L
