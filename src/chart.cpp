@@ -6,7 +6,6 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <numeric>
 #include <span>
 #include <unordered_map>
@@ -42,10 +41,11 @@ struct Welded {
   std::vector<std::array<std::uint32_t, 3>> faces;
 };
 
-// Vertex ids by exact position, numbered in the order of the positions sorted by x, then y, then z,
-// the first corner in that order giving a position's value: sort the corners, equal neighbours share
-// an id (sorting measured about 10x faster than std::unordered_map on the 300,000 corners of the office).
-Welded weld_by_sorting(const std::vector<MeshTriangle>& triangles) {
+// Vertex ids by exact position: sort the corners, equal neighbours share an id (sorting measured about
+// 10x faster than a hash map on the 300,000 corners of the office; an open-addressing table of the
+// positions' bits, with only the 62,000 distinct positions sorted, measured 1.6x slower than this: its
+// probes miss the cache).
+Welded weld(const std::vector<MeshTriangle>& triangles) {
   Welded w;
   std::vector<std::pair<Vec3, std::uint32_t>> corners;  // position, corner number (3 f + k)
   corners.reserve(triangles.size() * 3);
@@ -59,61 +59,6 @@ Welded weld_by_sorting(const std::vector<MeshTriangle>& triangles) {
     const std::uint32_t c = corners[i].second;
     w.faces[c / 3][c % 3] = static_cast<std::uint32_t>(w.points.size() - 1);
   }
-  return w;
-}
-
-std::array<std::uint64_t, 3> bits(const Vec3& p) {
-  std::array<std::uint64_t, 3> b;
-  std::memcpy(b.data(), &p.x, 8), std::memcpy(b.data() + 1, &p.y, 8), std::memcpy(b.data() + 2, &p.z, 8);
-  return b;
-}
-
-// The same welding and numbering, with only the distinct positions sorted: the corners go through an
-// open-addressing table keyed by their bits (the office: 62,000 distinct of 300,000 corners; sorting
-// every corner was most of the charts' time). Equal bits are equal doubles and the reverse holds but
-// for -0 and +0 (and NaN): a mesh with either keeps weld_by_sorting, whose choice of value among
-// equal positions follows the sort.
-Welded weld(const std::vector<MeshTriangle>& triangles) {
-  for (const MeshTriangle& t : triangles)
-    for (const Vec3* p : {&t.a, &t.b, &t.c})
-      for (double x : {p->x, p->y, p->z})
-        if (x == 0 ? std::signbit(x) : !std::isfinite(x)) return weld_by_sorting(triangles);
-  const std::size_t corners = triangles.size() * 3;
-  std::size_t size = 16;
-  while (size < 2 * corners) size *= 2;
-  std::vector<std::uint32_t> table(size, 0);  // distinct position + 1; 0 is empty
-  std::vector<Vec3> distinct;
-  std::vector<std::array<std::uint64_t, 3>> keys;
-  std::vector<std::uint32_t> id(corners);  // corner -> distinct position, in order of first use
-  for (std::size_t c = 0; c < corners; ++c) {
-    const MeshTriangle& t = triangles[c / 3];
-    const Vec3& p = c % 3 == 0 ? t.a : c % 3 == 1 ? t.b : t.c;
-    const std::array<std::uint64_t, 3> k = bits(p);
-    std::uint64_t h = (k[0] * 0x9e3779b97f4a7c15ull) ^ (k[1] * 0xc2b2ae3d27d4eb4full) ^ (k[2] * 0x165667b19e3779f9ull);
-    h ^= h >> 29;
-    for (std::size_t slot = h & (size - 1);; slot = (slot + 1) & (size - 1)) {
-      if (table[slot] == 0) {
-        distinct.push_back(p);
-        keys.push_back(k);
-        table[slot] = static_cast<std::uint32_t>(distinct.size());
-        id[c] = table[slot] - 1;
-        break;
-      }
-      if (keys[table[slot] - 1] == k) {
-        id[c] = table[slot] - 1;
-        break;
-      }
-    }
-  }
-  std::vector<std::uint32_t> order(distinct.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::uint32_t l, std::uint32_t r) { return position_less(distinct[l], distinct[r]); });
-  std::vector<std::uint32_t> rank(distinct.size());
-  Welded w;
-  w.points.resize(distinct.size());
-  for (std::size_t i = 0; i < order.size(); ++i) rank[order[i]] = static_cast<std::uint32_t>(i), w.points[i] = distinct[order[i]];
-  w.faces.resize(triangles.size());
-  for (std::size_t c = 0; c < corners; ++c) w.faces[c / 3][c % 3] = rank[id[c]];
   return w;
 }
 

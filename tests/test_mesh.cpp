@@ -90,8 +90,8 @@ TEST(Charts, TwoTrianglesAndAFineGridGiveTheSameParallelogram) {
 }
 
 TEST(Charts, MinusZeroWeldsWithPlusZero) {
-  // Equal positions weld whatever the sign of a zero coordinate, as they compare equal: the weld's
-  // table of bits must not keep them apart (the two triangles then stay two charts).
+  // Equal positions weld whatever the sign of a zero coordinate, as they compare equal (a weld by the
+  // positions' bits would keep them apart, and the two triangles would stay two charts).
   std::vector<MeshTriangle> t = grid_triangles(1, 4);
   ASSERT_EQ(t[1].a, Vec3(0, 0, 0));
   t[1].a = Vec3(-0.0, 0, -0.0);
