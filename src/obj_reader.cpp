@@ -6,7 +6,6 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <unordered_map>
 #include <vector>
 
@@ -23,10 +22,13 @@ constexpr int kIntegerDigits = 18;   // fits in uint64 without overflow, which a
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 std::optional<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return std::nullopt;
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  const std::streamoff size = in ? std::streamoff(in.tellg()) : -1;
+  if (size < 0) return std::nullopt;
+  std::string text(std::size_t(size), '\0');
+  in.seekg(0);
+  in.read(text.data(), size);
+  if (in.gcount() != size) return std::nullopt;
   return text;
 }
 
@@ -166,30 +168,76 @@ int corner(std::string_view s, std::int64_t counts[3], std::int64_t& v, std::int
 
 }  // namespace
 
-std::optional<float> parse_obj_number(std::string_view s) {
-  std::size_t i = 0;
-  const bool negative = i < s.size() && s[i] == '-';
-  if (i < s.size() && (s[i] == '-' || s[i] == '+')) ++i;
-  std::uint64_t whole = 0;
-  int digits = 0;
-  for (; i < s.size() && is_digit(s[i]); ++i, ++digits) {
-    if (digits == kIntegerDigits) return std::nullopt;
-    whole = whole * 10 + std::uint64_t(s[i] - '0');
+namespace {
+
+// A number's parts as assimp reads them: the integer digits, and the first 15 fraction digits as an
+// integer with their count (`skipped` if there were more).
+struct NumberParts {
+  bool negative = false, skipped = false;
+  std::uint64_t whole = 0, fraction = 0;
+  int digits = 0, kept = 0;
+  float value() const {
+    float f = float(whole);
+    if (kept) f += float(double(fraction) * kTenToMinus[kept]);
+    return negative ? -f : f;
   }
-  float f = float(whole);
+};
+
+bool parse(std::string_view s, NumberParts& n) {
+  std::size_t i = 0;
+  n.negative = i < s.size() && s[i] == '-';
+  if (i < s.size() && (s[i] == '-' || s[i] == '+')) ++i;
+  for (; i < s.size() && is_digit(s[i]); ++i, ++n.digits) {
+    if (n.digits == kIntegerDigits) return false;
+    n.whole = n.whole * 10 + std::uint64_t(s[i] - '0');
+  }
   if (i < s.size() && s[i] == '.') {
     ++i;
-    std::uint64_t fraction = 0;
-    int kept = 0;
-    for (; i < s.size() && is_digit(s[i]); ++i)
-      if (kept < kFractionDigits) fraction = fraction * 10 + std::uint64_t(s[i] - '0'), ++kept;
-    if (kept == 0 && digits == 0) return std::nullopt;
-    if (kept) f += float(double(fraction) * kTenToMinus[kept]);
-  } else if (digits == 0) {
-    return std::nullopt;
+    for (; i < s.size() && is_digit(s[i]); ++i) {
+      if (n.kept == kFractionDigits) {
+        n.skipped = true;
+        continue;
+      }
+      n.fraction = n.fraction * 10 + std::uint64_t(s[i] - '0'), ++n.kept;
+    }
+    if (n.kept == 0 && n.digits == 0) return false;
+  } else if (n.digits == 0) {
+    return false;
   }
-  if (i != s.size()) return std::nullopt;
-  return negative ? -f : f;
+  return i == s.size();
+}
+
+}  // namespace
+
+std::optional<float> parse_obj_number(std::string_view text) {
+  NumberParts n;
+  if (!parse(text, n)) return std::nullopt;
+  return n.value();
+}
+
+std::optional<double> parse_obj_coordinate(std::string_view text) {
+  NumberParts n;
+  if (!parse(text, n)) return std::nullopt;
+  const float x = n.value();
+  // The decimal as written, N / 10^k, with N < 10^6 (at most 6 significant digits): float(N) / 10^k is
+  // then its nearest float (both operands exact, one rounding), and where that is x, the shortest
+  // decimal of x is this one (two decimals of 6 significant digits are more than a float's spacing
+  // apart, so no other rounds to x), whose nearest double is double(N) / 10^k. file_decimal's
+  // to_chars and from_chars were most of the reading time.
+  constexpr float kTenToF[7] = {1, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f};
+  constexpr double kTenTo[7] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6};
+  constexpr std::uint64_t kSixDigits = 1000000;
+  if (!n.skipped && n.kept <= 6 && n.whole < kSixDigits) {
+    const std::uint64_t N = n.whole * std::uint64_t(kTenTo[n.kept]) + n.fraction;
+    if (N < kSixDigits) {
+      const float nearest = float(N) / kTenToF[n.kept];
+      if ((n.negative ? -nearest : nearest) == x) {
+        const double d = double(N) / kTenTo[n.kept];
+        return n.negative ? -d : d;
+      }
+    }
+  }
+  return file_decimal(x);
 }
 
 std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOptions& options) {
@@ -208,8 +256,14 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
     const std::string_view key = w.word[0];
     float p[3];
     if (key == "v") {
-      if (!numbers(w, 1, 3, p)) return false;
-      vertices.push_back({file_decimal(p[0]), file_decimal(p[1]), file_decimal(p[2])});
+      if (w.overflow || w.count != 4) return false;
+      double c[3];
+      for (int k = 0; k < 3; ++k) {
+        const std::optional<double> x = parse_obj_coordinate(w.word[1 + k]);
+        if (!x) return false;
+        c[k] = *x;
+      }
+      vertices.push_back({c[0], c[1], c[2]});
       ++counts[0];
       return true;
     }

@@ -92,6 +92,24 @@ TEST(ObjReader, NumbersFollowAssimpsArithmetic) {
     EXPECT_FALSE(parse_obj_number(bad).has_value()) << bad;
 }
 
+TEST(ObjReader, CoordinatesAreTheDecimalsOfAssimpsFloats) {
+  // The shortcut for short decimals against printing the float (file_decimal), on random numbers of 1
+  // to 10 significant digits, in every position of the point, signed and not, with trailing zeros.
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> digits(1, 10), coin(0, 1);
+  for (int i = 0; i < 200000; ++i) {
+    std::string text = coin(rng) ? "-" : "";
+    const int n = digits(rng), point = std::uniform_int_distribution<int>(0, n)(rng);
+    for (int d = 0; d < n; ++d) {
+      if (d == point) text += d == 0 ? "0." : ".";
+      text += char('0' + std::uniform_int_distribution<int>(0, 9)(rng));
+    }
+    const std::optional<double> fast = parse_obj_coordinate(text);
+    ASSERT_TRUE(fast.has_value()) << text;
+    ASSERT_EQ(bits(*fast), bits(file_decimal(*parse_obj_number(text)))) << text;
+  }
+}
+
 TEST(ObjReader, SameAsAssimpOnTheOffice) {
   // scripts/make-office.py's 10^5 triangles: the file this reader is for.
   const TempDir dir;

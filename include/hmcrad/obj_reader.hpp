@@ -27,5 +27,8 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
 // [+-].digits; anything else (exponents, nan, inf, a decimal comma, 19 or more integer digits) gives
 // nothing.
 std::optional<float> parse_obj_number(std::string_view text);
+// file_decimal(parse_obj_number(text)), the coordinate the importers hand on, found without printing
+// the float where the text has at most 6 significant digits (the office's all have).
+std::optional<double> parse_obj_coordinate(std::string_view text);
 
 }  // namespace hmcrad
