@@ -183,7 +183,7 @@ struct Loop {
   // Root: the error of the current state against the reference, recorded in the epoch's history.
   void measure(EpochRecord& record) {
     const auto t0 = Clock::now();
-    const Solution now(RunFile{"", false, scene, meta, state});
+    const Solution now(scene, meta, state);
     record.error = reference->error(field_of(now, false)).combined;
     record.error_interpolated = reference->error(field_of(now, true)).combined;
     measuring_seconds += std::chrono::duration<double>(Clock::now() - t0).count();

@@ -239,19 +239,29 @@ LevelEstimate choose_level(const Forest& forest, const NodeStatistics& statistic
 }
 
 Solution::Solution(RunFile file, Estimator estimator, int threads)
-    : file_(std::move(file)), linear_(has_linear_elements(file_.meta.method)), estimator_(estimator) {
+    : owned_(std::make_unique<const RunFile>(std::move(file))), scene_(&owned_->scene), meta_(&owned_->meta),
+      state_(&owned_->state), linear_(has_linear_elements(meta_->method)), estimator_(estimator) {
+  build(threads);
+}
+
+Solution::Solution(const Scene& scene, const RunMeta& meta, const RunState& state, Estimator estimator, int threads)
+    : scene_(&scene), meta_(&meta), state_(&state), linear_(has_linear_elements(meta.method)), estimator_(estimator) {
+  build(threads);
+}
+
+void Solution::build(int threads) {
   const Forest& f = forest();
   const bool fitted = linear_ || estimator_ == Estimator::levels;
   node_irradiance_.assign(f.size(), Rgb{});
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
-  const std::uint64_t photons = file_.state.photons_done;
-  const double wpw = file_.meta.watts_per_weight;
+  const std::uint64_t photons = state_->photons_done;
+  const double wpw = meta_->watts_per_weight;
   // Only the leaves' values and slopes are kept: the fits serve this loop alone.
   const LevelFitTable level_fits =
       estimator_ == Estimator::levels
-          ? fit_levels(f, file_.state.statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads)
+          ? fit_levels(f, state_->statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads)
           : LevelFitTable{};
-  const LevelFits levels{f, file_.state.statistics, scene(), photons, wpw, &level_fits};
+  const LevelFits levels{f, state_->statistics, scene(), photons, wpw, &level_fits};
   // Every leaf, patch and edge table below is computed from the inputs alone into its own slot.
   const std::vector<NodeId> leaves = f.current_nodes();
   parallel_for(leaves.size(), threads, [&](std::size_t i) {
@@ -268,7 +278,7 @@ Solution::Solution(RunFile file, Estimator estimator, int threads)
       ds[id] = e.fit.ds, dt[id] = e.fit.dt;
       return;
     }
-    const NodeFit fit = fit_node(f, file_.state.statistics, id, scene(), photons, wpw, linear_);
+    const NodeFit fit = fit_node(f, state_->statistics, id, scene(), photons, wpw, linear_);
     node_irradiance_[id] = fit.mean;
     if (linear_) ds[id] = fit.ds, dt[id] = fit.dt;
   });
@@ -279,7 +289,7 @@ Solution::Solution(RunFile file, Estimator estimator, int threads)
     tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt)
                            : patch_leaves(f, int(p), node_irradiance_));
     tris[p]->clamp_nonnegative();
-    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, file_.state.statistics, int(p));
+    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, state_->statistics, int(p));
   }, 8);
   triangulations_.reserve(patches);
   for (std::optional<PatchTriangulation>& tri : tris) triangulations_.push_back(std::move(*tri));
@@ -290,8 +300,8 @@ Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const 
   const PatchTriangulation& tri = triangulations_[patch];
   if (!interpolate) return tri.constant(s, t);
   if (estimator_ != Estimator::levels) return tri.interpolate(s, t);
-  const LevelFits context{forest(), file_.state.statistics, scene(), file_.state.photons_done,
-                          file_.meta.watts_per_weight, nullptr};
+  const LevelFits context{forest(), state_->statistics, scene(), state_->photons_done,
+                          meta_->watts_per_weight, nullptr};
   return edge_display(context, tri, edges_[patch], s, t);
 }
 

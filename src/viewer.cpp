@@ -64,12 +64,12 @@ std::string camera_object(const Camera& c) {
 // Every current leaf as a quad (corners counter-clockwise from the front; a triangle repeats its last
 // corner, so its second half is empty), with what picking shows.
 std::string leaves_object(const Solution& solution) {
-  const RunFile& f = solution.file();
+  const RunState& state = solution.state();
   const Scene& scene = solution.scene();
-  const NodeStatistics& st = f.state.statistics;
+  const NodeStatistics& st = state.statistics;
   Numbers corners, radiance, irradiance, stderr_, patch;
-  for (NodeId id : f.state.forest.current_nodes()) {
-    const Node n = f.state.forest.node(id);
+  for (NodeId id : state.forest.current_nodes()) {
+    const Node n = state.forest.node(id);
     const Patch& p = scene.patches[n.patch];
     std::vector<Vec3> c = leaf_corners(n, p.shape);
     if (c.size() == 3) c.push_back(c.back());
@@ -77,9 +77,9 @@ std::string leaves_object(const Solution& solution) {
     // Drawn: the displayed value (the estimator's); picked: the leaf's own tally and its standard error.
     const Rgb& e = solution.node_irradiance()[id];
     radiance.add(p.reflectance * e / kPi);
-    irradiance.add(node_irradiance(n, st.weight[id], scene, f.state.photons_done, f.meta.watts_per_weight));
-    stderr_.add(node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, f.state.photons_done,
-                                       f.meta.watts_per_weight));
+    irradiance.add(node_irradiance(n, st.weight[id], scene, state.photons_done, solution.meta().watts_per_weight));
+    stderr_.add(node_irradiance_stderr(n, st.weight[id], st.weight_sq[id], scene, state.photons_done,
+                                       solution.meta().watts_per_weight));
     patch.add(double(n.patch));
   }
   return object({{"corners", corners.str()}, {"radiance", radiance.str()}, {"irradiance", irradiance.str()},

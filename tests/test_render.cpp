@@ -156,7 +156,7 @@ TEST_F(RenderTest, OpenFloorCentrePixelMatchesTheClosedForm) {
   const Forest& forest = solution.forest();
   const NodeId leaf_id = forest.locate(0, s_centre, t_centre);
   const Node leaf = forest.node(leaf_id);
-  const std::uint64_t leaf_hits = solution.file().state.statistics.hits[leaf_id];
+  const std::uint64_t leaf_hits = solution.state().statistics.hits[leaf_id];
   ASSERT_EQ(leaf.depth, 5);
   ASSERT_EQ(leaf.ix, 16u);
   ASSERT_EQ(leaf.iy, 16u);

@@ -4,6 +4,7 @@
 // section 5) of the values the estimator gives the leaves (by default the multi-level estimator, each
 // leaf's value and gradient at its centre from the chosen level's fit). Everything after a run (probe,
 // render, export, error) reads a result through this.
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -163,13 +164,19 @@ class Solution {
   // Built on up to `threads` threads (the level fits, the leaves' values, the patches' triangulations):
   // the same solution, bit for bit, on any number.
   explicit Solution(RunFile file, Estimator estimator = Estimator::levels, int threads = 1);
+  // The same over a run's scene and state held by the caller, which must outlive it: no copy of the
+  // forest and its tallies (the results writer's end, where a copy was about 35 MB of memory the process
+  // had not touched yet on the office at 3x10^6 photons: docs/performance.md).
+  Solution(const Scene& scene, const RunMeta& meta, const RunState& state, Estimator estimator = Estimator::levels,
+           int threads = 1);
   static Solution load(const std::string& path, Estimator estimator = Estimator::levels) {
     return Solution(read_run_file(path), estimator);
   }
 
-  const Scene& scene() const { return file_.scene; }
-  const RunFile& file() const { return file_; }
-  const Forest& forest() const { return file_.state.forest; }
+  const Scene& scene() const { return *scene_; }
+  const RunMeta& meta() const { return *meta_; }
+  const RunState& state() const { return *state_; }
+  const Forest& forest() const { return state_->forest; }
   const PatchTriangulation& triangulation(int patch) const { return triangulations_[patch]; }
 
   // W/m^2 per channel at (s, t) on a patch: the leaf's constant value, or interpolated (with the levels
@@ -184,7 +191,12 @@ class Solution {
   Estimator estimator() const { return estimator_; }
 
  private:
-  RunFile file_;
+  void build(int threads);
+
+  std::unique_ptr<const RunFile> owned_;  // when built from a file (the pointers below are into it)
+  const Scene* scene_;
+  const RunMeta* meta_;
+  const RunState* state_;
   bool linear_ = false;
   Estimator estimator_;
   std::vector<Rgb> node_irradiance_;

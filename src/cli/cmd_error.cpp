@@ -62,7 +62,7 @@ void add_error(CLI::App& app, Action& action) {
       }
       const ReferenceSamples samples(result.scene(), field, args->sample_depth);
       print_table(*args, samples.error(field_of(result, false)), samples.error(field_of(result, true)),
-                  ref ? ref->file().meta.reference_noise : -1);
+                  ref ? ref->meta().reference_noise : -1);
       return 0;
     };
   });

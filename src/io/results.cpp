@@ -243,8 +243,7 @@ void write_spheres(const h5::Group& g, const Scene& scene) {
 // each vertex valued by the Solution's interpolation. Results only: a checkpoint is for resuming.
 // Patch p's vertices and triangles follow patch p-1's; each patch fills its own rows, on `threads` threads.
 void write_mesh(const h5::Group& g, const Scene& scene, const RunMeta& meta, const RunState& state, int threads) {
-  // A copy: the writer's inputs stay const.
-  const Solution solution(RunFile{"", false, scene, meta, state}, Estimator::levels, threads);
+  const Solution solution(scene, meta, state, Estimator::levels, threads);  // over the run's state, not a copy
   std::vector<std::int32_t> leaf_row(state.forest.size(), -1);
   {
     std::int32_t row = 0;

@@ -12,9 +12,13 @@ photons=${HMCRAD_E2E_PHOTONS:-2000000}
 check "the program does not link assimp (its mesh importer is a module)" bash -c "! ldd '$HMCRAD' | grep -q libassimp"
 check "a scene without meshes runs without the importer module" \
   env HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/open-floor.toml" --photons 1000 --out nomesh.h5 -q
-HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/open-floor-mesh.toml" --photons 1000 \
+# A plain OBJ of triangles (open-floor-mesh's floor) is read without assimp (docs/meshes.md); the
+# quads of scene1-mesh's room are not.
+check "a plain OBJ scene runs without the importer module" \
+  env HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/open-floor-mesh.toml" --photons 1000 --out plainobj.h5 -q
+HMCRAD_IMPORTER=/nonexistent/hmcrad_assimp.so "$HMCRAD" run "$SRC/config/scene1-mesh.toml" --photons 1000 \
   --out nomodule.h5 -q 2> nomodule.err && rc=0 || rc=$?
-check "a mesh scene without the module exits 2" test "$rc" -eq 2
+check "a mesh scene that needs assimp, without the module, exits 2" test "$rc" -eq 2
 check "and says what is missing and how to fix it" grep -q "cannot load the mesh importer hmcrad_assimp.so.*HMCRAD_IMPORTER names /nonexistent.*set HMCRAD_IMPORTER" nomodule.err
 check "and writes nothing" test ! -e nomodule.h5
 
