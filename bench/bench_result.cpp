@@ -51,11 +51,10 @@ Cost measure(F&& f) {
   return {seconds_since(t), cpu_seconds() - c};
 }
 
-// The copy of the file's state is made before the clock starts, as the writer's copy is not part of it.
+// Over the file's state, as the writer builds it (no copy); `file` outlives `keep`.
 Cost solution_cost(const RunFile& file, int threads, std::optional<Solution>& keep) {
-  RunFile copy = file;
   keep.reset();
-  return measure([&] { keep.emplace(std::move(copy), Estimator::levels, threads); });
+  return measure([&] { keep.emplace(file.scene, file.meta, file.state, Estimator::levels, threads); });
 }
 
 Cost fit_cost(const RunFile& file, int threads) {
