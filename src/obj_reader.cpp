@@ -22,6 +22,8 @@ constexpr int kIntegerDigits = 18;   // fits in uint64 without overflow, which a
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 std::optional<std::string> read_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return std::nullopt;  // a directory opens, with an absurd size
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   const std::streamoff size = in ? std::streamoff(in.tellg()) : -1;
   if (size < 0) return std::nullopt;
@@ -55,6 +57,12 @@ struct Words {
   }
 };
 
+// A line "KEY NAME" with one space between, as the name lines must be: assimp reads a name to the end
+// of its line, spaces and tabs included.
+bool name_line(std::string_view line, const Words& w) {
+  return !w.overflow && w.count == 2 && line.size() == w.word[0].size() + 1 + w.word[1].size() && line[w.word[0].size()] == ' ';
+}
+
 // Splits `text` into lines for `each(line)`, which returns false to give up. Lines end at "\n" (a
 // "\r" before it is dropped); a lone "\r", a NUL, a line continued with "\", a byte-order mark or a line
 // starting with whitespace gives up too (assimp's handling of them is not this subset's).
@@ -70,7 +78,9 @@ bool for_each_line(std::string_view text, Each each) {
     start = end + 1;
     if (line.empty()) continue;
     if (line.find('\r') != std::string_view::npos || line.find('\0') != std::string_view::npos) return false;
-    if (line.front() == ' ' || line.front() == '\t' || line.back() == '\\') return false;
+    // Trailing whitespace too: assimp keeps it in a name (an mtllib's file is then not found).
+    const char last = line.back();
+    if (line.front() == ' ' || line.front() == '\t' || last == '\\' || last == ' ' || last == '\t') return false;
     if (line.front() == '#') continue;
     if (!each(line)) return false;
   }
@@ -92,7 +102,7 @@ bool numbers(const Words& w, int first, int n, float* out) {
 std::int64_t index(std::string_view s, std::int64_t count) {
   const bool negative = !s.empty() && s.front() == '-';
   if (negative) s.remove_prefix(1);
-  if (s.empty() || s.size() > 9) return -1;
+  if (s.empty() || s.size() > 9 || s.front() == '0') return -1;  // assimp misreads "04" as two indices
   std::int64_t v = 0;
   for (char c : s) {
     if (!is_digit(c)) return -1;
@@ -118,7 +128,7 @@ std::optional<std::vector<Material>> read_mtl(std::string_view text) {
     if (w.overflow || w.count == 0) return false;
     const std::string_view key = w.word[0];
     if (key == "newmtl") {
-      if (w.count != 2) return false;
+      if (!name_line(line, w)) return false;
       for (const Material& m : out)
         if (m.name == w.word[1]) return false;
       out.push_back({std::string(w.word[1]), {0, 0, 0}});
@@ -184,9 +194,12 @@ struct NumberParts {
 };
 
 bool parse(std::string_view s, NumberParts& n) {
+  // A digit first, after an optional minus: assimp counts a line's numbers by their first character,
+  // and one starting with '.' or '+' is not counted (the line is then refused or read short).
   std::size_t i = 0;
   n.negative = i < s.size() && s[i] == '-';
-  if (i < s.size() && (s[i] == '-' || s[i] == '+')) ++i;
+  if (n.negative) ++i;
+  if (i == s.size() || !is_digit(s[i])) return false;
   for (; i < s.size() && is_digit(s[i]); ++i, ++n.digits) {
     if (n.digits == kIntegerDigits) return false;
     n.whole = n.whole * 10 + std::uint64_t(s[i] - '0');
@@ -250,6 +263,7 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
   std::string mtl_path;
   std::vector<std::string> objects;
   int material = 0;  // assimp's DefaultMaterial until a usemtl
+  int form = -1;      // the faces' corner form (corner()), once the first is read
   const bool ok = for_each_line(*text, [&](std::string_view line) {
     const Words w(line);
     if (w.overflow || w.count == 0) return false;
@@ -271,10 +285,11 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
       if (w.count != 4) return false;
       Face face{};
       face.material = material;
-      int form = -2;
+      // One corner form in the whole file: assimp's meshes do not take faces with and without texture
+      // coordinates or normals together.
       for (int k = 0; k < 3; ++k) {
         const int f = corner(w.word[1 + k], counts, face.v[k], face.t[k], face.n[k]);
-        if (f < 0 || (form != -2 && f != form)) return false;
+        if (f < 0 || (form != -1 && f != form)) return false;
         form = f;
       }
       faces.push_back(face);
@@ -289,7 +304,7 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
       return numbers(w, 1, 3, p);
     }
     if (key == "usemtl") {
-      if (w.count != 2) return false;
+      if (!name_line(line, w)) return false;
       for (std::size_t m = 0; m < materials.size(); ++m)
         if (materials[m].name == w.word[1]) {
           material = int(m) + 1;
@@ -298,7 +313,7 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
       return false;  // no MTL read yet, or a name it does not define: assimp invents a material
     }
     if (key == "mtllib") {
-      if (w.count != 2 || !mtl_path.empty()) return false;
+      if (!name_line(line, w) || !mtl_path.empty()) return false;
       mtl_path = (std::filesystem::path(path).parent_path() / std::string(w.word[1])).lexically_normal().string();
       const std::optional<std::string> mtl = read_file(mtl_path);
       if (!mtl) return false;
@@ -309,16 +324,18 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
     }
     if (key == "o") {
       // Assimp puts the faces after a repeated object name into the first object of that name.
-      if (w.count != 2) return false;
+      if (!name_line(line, w)) return false;
       for (const std::string& o : objects)
         if (o == w.word[1]) return false;
       objects.emplace_back(w.word[1]);
       return true;
     }
-    if (key == "g" || key == "s") return w.count == 2;
+    if (key == "g" || key == "s") return name_line(line, w);
     return false;
   });
-  if (!ok || faces.empty()) return std::nullopt;
+  // With an MTL, assimp gives the faces before the first usemtl the MTL's last material, even those
+  // before the mtllib line: not followed here.
+  if (!ok || faces.empty() || (!mtl_path.empty() && faces.front().material == 0)) return std::nullopt;
 
   MeshData out;
   out.materials.push_back({"DefaultMaterial", std::nullopt, Rgb()});

@@ -83,12 +83,10 @@ TEST(ObjReader, NumbersFollowAssimpsArithmetic) {
   // one can be a float away from it (1.0000001 is 1 + float(1e-7), not the float nearest 1.0000001).
   EXPECT_EQ(*parse_obj_number("0.5"), 0.5f);
   EXPECT_EQ(*parse_obj_number("-2.25"), -2.25f);
-  EXPECT_EQ(*parse_obj_number("+3"), 3.0f);
-  EXPECT_EQ(*parse_obj_number(".25"), 0.25f);
   EXPECT_EQ(*parse_obj_number("7."), 7.0f);
   EXPECT_EQ(*parse_obj_number("16777217.5"), float(16777217.0f) + 0.5f);
   EXPECT_EQ(*parse_obj_number("0.1234567890123456789"), float(123456789012345.0 * 1e-15));
-  for (const char* bad : {"", "-", ".", "1e5", "1.5e-3", "nan", "inf", "1,5", "1.5x", "0x10", "1234567890123456789"})
+  for (const char* bad : {"", "-", ".", "+3", ".25", "-.5", "1e5", "1.5e-3", "nan", "inf", "1,5", "1.5x", "0x10", "1234567890123456789"})
     EXPECT_FALSE(parse_obj_number(bad).has_value()) << bad;
 }
 
@@ -147,39 +145,45 @@ TEST(ObjReader, SameAsAssimpOnTheAssimpModelsItAccepts) {
 }
 
 TEST(ObjReader, SameAsAssimpOnGeneratedFiles) {
-  // Random coordinates with 1 to 19 fraction digits (past assimp's 15), the three corner forms,
-  // negative indices, vertices after the faces that use them, groups, objects, smoothing lines,
-  // materials switched back and forth, comments, CRLF line ends.
+  // Random coordinates with 1 to 19 fraction digits (past assimp's 15), each corner form in a file of
+  // its own, negative indices, vertices after the faces that use them, groups, objects, smoothing
+  // lines, materials switched back and forth, comments, CRLF line ends.
   const TempDir dir;
   dir.write("m.mtl",
             "# materials\nnewmtl a\nKd 0.8 0.2 0.1\nKs 0.5 0.5 0.5\nNs 10\nillum 2\n\nnewmtl b\nKd 0.3 0.3 0.3\n"
             "Ke 12.5 10 0.333333333333333333\nd 1\nnewmtl c\nKd 0.123456789 1 0\n");
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(-1000, 1000);
-  std::uniform_int_distribution<int> digits(1, 19);
-  std::ostringstream obj;
-  obj << "# generated\nmtllib m.mtl\n";
-  const int n = 3000;
-  int written = 0;
-  for (int i = 0; i < n; ++i) {
-    if (i % 500 == 0) obj << (i % 1000 ? "g group" : "o object") << i << "\ns " << (i % 3) << "\n";
-    if (i % 7 == 0) obj << "usemtl " << "abc"[i % 3] << "\n";
-    for (int v = 0; v < 3; ++v) {
-      obj.precision(digits(rng));
-      obj << std::fixed << "v " << u(rng) << " " << u(rng) << " " << u(rng) << (i % 11 == 0 ? "\r\n" : "\n");
-      obj << "vt 0.5 0.5\nvn 0 1 0\n";
-      ++written;
+  for (int form = 0; form < 4; ++form) {
+    SCOPED_TRACE("corner form " + std::to_string(form));
+    std::mt19937_64 rng(7 + form);
+    std::uniform_real_distribution<double> u(-1000, 1000);
+    std::uniform_int_distribution<int> digits(1, 19);
+    std::ostringstream obj;
+    obj << "# generated\nmtllib m.mtl\nusemtl a\n";
+    const int n = 2000;
+    int written = 0;
+    const auto corner = [&](int v, bool relative) {
+      const std::string i = relative ? std::to_string(v - written - 1) : std::to_string(v);
+      const std::string t = relative ? "-1" : "1";
+      return form == 0 ? i : form == 1 ? i + "/" + t : form == 2 ? i + "//" + t : i + "/" + t + "/" + t;
+    };
+    for (int i = 0; i < n; ++i) {
+      if (i % 500 == 0) obj << (i % 1000 ? "g group" : "o object") << i << "\ns " << (i % 3) << "\n";
+      if (i % 7 == 0) obj << "usemtl " << "abc"[i % 3] << "\n";
+      for (int v = 0; v < 3; ++v) {
+        obj.precision(digits(rng));
+        obj << std::fixed << "v " << u(rng) << " " << u(rng) << " " << u(rng) << (i % 11 == 0 ? "\r\n" : "\n");
+        obj << "vt 0.5 0.5\nvn 0 1 0\n";
+        ++written;
+      }
+      const int b = written - 2;  // the 1-based index of this triangle's first vertex
+      const bool relative = i % 2;
+      obj << "f " << corner(b, relative) << (i % 4 == 3 ? "\t" : " ") << corner(b + 1, relative) << "  "
+          << corner(b + 2, relative) << "\n";
     }
-    const int b = written - 2;  // the 1-based index of this triangle's first vertex
-    switch (i % 4) {
-      case 0: obj << "f " << b << " " << b + 1 << " " << b + 2 << "\n"; break;
-      case 1: obj << "f -3/-3 -2/-2 -1/-1\n"; break;
-      case 2: obj << "f " << b << "//" << b << " " << b + 1 << "//" << b + 1 << " " << b + 2 << "//" << b + 2 << "\n"; break;
-      default: obj << "f " << b << "/1/1\t" << b + 1 << "/2/2  " << b + 2 << "/3/3\n"; break;
-    }
+    obj << "f " << corner(1, false) << " " << corner(2, false) << " " << corner(written + 1, false)
+        << "\nv 1.5 2.5 3.5\n";  // a face naming a vertex defined after it
+    expect_same_as_assimp(dir.write("generated.obj", obj.str()));
   }
-  obj << "f 1 2 " << written + 1 << "\nv 1.5 2.5 3.5\n";  // a face naming a vertex defined after it
-  expect_same_as_assimp(dir.write("generated.obj", obj.str()));
   expect_same_as_assimp(dir.write("plain.obj", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 3 2\n"));  // no o, no usemtl
 }
 
@@ -194,6 +198,11 @@ TEST(ObjReader, LeavesWhatIsOutsideTheSubsetOrWrongToAssimp) {
            tri + "f 1 2 0\n",                             // index 0
            tri + "f 1/1 2/1 3/1\n",                       // a texture index with no vt
            tri + "f 1 2/1 3\n",                           // mixed corner forms
+           tri + "vt 0 0\nf 1 2 3\nf 1/1 2/1 3/1\n",       // faces of two corner forms
+           tri + "f 01 2 3\n",                            // a leading zero (assimp reads two indices)
+           "v .5 0 0\n" + tri + "f 2 3 4\n",             // a number starting with '.'
+           "mtllib m.mtl \n" + tri + "f 1 2 3\n",         // trailing whitespace (assimp keeps it in the name)
+           "mtllib m.mtl\n" + tri + "f 1 2 3\nusemtl a\nf 1 2 3\n",  // a face before the first usemtl
            "v 0 0 0 1\n" + tri + "f 2 3 4\n",             // four coordinates
            "v 1e-3 0 0\n" + tri + "f 2 3 4\n",            // an exponent
            tri + "usemtl a\nf 1 2 3\n",                   // usemtl before any mtllib

@@ -23,9 +23,9 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
 // digits converted to float, the first 15 fraction digits as an integer scaled by a power of ten in
 // double and rounded to float, the two added in float. That is not always the float nearest to the
 // decimal (for 7 or more significant digits), so it is reproduced rather than replaced: a file gives the
-// same triangles whichever reader took it. `text` must be the whole number: [+-]digits[.digits] or
-// [+-].digits; anything else (exponents, nan, inf, a decimal comma, 19 or more integer digits) gives
-// nothing.
+// same triangles whichever reader took it. `text` must be the whole number: [-]digits[.[digits]];
+// anything else (a leading '+' or '.', which assimp does not count as a number, exponents, nan, inf,
+// a decimal comma, 19 or more integer digits) gives nothing.
 std::optional<float> parse_obj_number(std::string_view text);
 // file_decimal(parse_obj_number(text)), the coordinate the importers hand on, found without printing
 // the float where the text has at most 6 significant digits (the office's all have).
