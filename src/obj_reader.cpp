@@ -287,9 +287,11 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
       face.material = material;
       // One corner form in the whole file: assimp's meshes do not take faces with and without texture
       // coordinates or normals together.
+      // Texture coordinates and normals must come before the faces that name them (assimp then reads
+      // the face without them); positions may come after.
       for (int k = 0; k < 3; ++k) {
         const int f = corner(w.word[1 + k], counts, face.v[k], face.t[k], face.n[k]);
-        if (f < 0 || (form != -1 && f != form)) return false;
+        if (f < 0 || (form != -1 && f != form) || face.t[k] >= counts[1] || face.n[k] >= counts[2]) return false;
         form = f;
       }
       faces.push_back(face);

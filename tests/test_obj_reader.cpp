@@ -200,6 +200,7 @@ TEST(ObjReader, LeavesWhatIsOutsideTheSubsetOrWrongToAssimp) {
            tri + "f 1 2/1 3\n",                           // mixed corner forms
            tri + "vt 0 0\nf 1 2 3\nf 1/1 2/1 3/1\n",       // faces of two corner forms
            tri + "f 01 2 3\n",                            // a leading zero (assimp reads two indices)
+           tri + "f 1/1 2/1 3/1\nvt 0 0\n",               // a texture coordinate after its face
            "v .5 0 0\n" + tri + "f 2 3 4\n",             // a number starting with '.'
            "mtllib m.mtl \n" + tri + "f 1 2 3\n",         // trailing whitespace (assimp keeps it in the name)
            "mtllib m.mtl\n" + tri + "f 1 2 3\nusemtl a\nf 1 2 3\n",  // a face before the first usemtl
