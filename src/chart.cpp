@@ -34,13 +34,17 @@ class Groups {
   std::vector<std::size_t> parent_, size_;
 };
 
+bool position_less(const Vec3& a, const Vec3& b) { return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z; }
+
 struct Welded {
   std::vector<Vec3> points;
   std::vector<std::array<std::uint32_t, 3>> faces;
 };
 
 // Vertex ids by exact position: sort the corners, equal neighbours share an id (sorting measured about
-// 10x faster than a hash map on the 300,000 corners of the office).
+// 10x faster than a hash map on the 300,000 corners of the office; an open-addressing table of the
+// positions' bits, with only the 62,000 distinct positions sorted, measured 1.6x slower than this: its
+// probes miss the cache).
 Welded weld(const std::vector<MeshTriangle>& triangles) {
   Welded w;
   std::vector<std::pair<Vec3, std::uint32_t>> corners;  // position, corner number (3 f + k)
@@ -48,11 +52,7 @@ Welded weld(const std::vector<MeshTriangle>& triangles) {
   for (std::size_t f = 0; f < triangles.size(); ++f)
     for (const Vec3* p : {&triangles[f].a, &triangles[f].b, &triangles[f].c})
       corners.push_back({*p, static_cast<std::uint32_t>(corners.size())});
-  const auto less = [](const auto& l, const auto& r) {
-    const Vec3 &a = l.first, &b = r.first;
-    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
-  };
-  std::sort(corners.begin(), corners.end(), less);
+  std::sort(corners.begin(), corners.end(), [](const auto& l, const auto& r) { return position_less(l.first, r.first); });
   w.faces.resize(triangles.size());
   for (std::size_t i = 0; i < corners.size(); ++i) {
     if (i == 0 || !(corners[i].first == corners[i - 1].first)) w.points.push_back(corners[i].first);
@@ -110,11 +110,8 @@ double face_area(const Welded& w, std::size_t f) {
 // smallest corner, edge_u to the next corner, edge_v to the previous (so cross(edge_u, edge_v) is the
 // faces' normal).
 Shape canonical(const std::vector<Vec3>& corners, ShapeKind kind) {
-  const auto less = [](const Vec3& a, const Vec3& b) {
-    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
-  };
   const std::size_t n = corners.size();
-  const std::size_t k = std::min_element(corners.begin(), corners.end(), less) - corners.begin();
+  const std::size_t k = std::min_element(corners.begin(), corners.end(), position_less) - corners.begin();
   const Vec3 o = corners[k];
   return {o, corners[(k + 1) % n] - o, corners[(k + n - 1) % n] - o, kind};
 }
@@ -134,6 +131,20 @@ bool merge(const Welded& w, std::span<const std::uint32_t> faces, const Vec3& no
   if (std::abs(area - s.area()) > 1e-9 * s.area() || dot(s.normal(), normal) < 1 - kChartAngle) return false;
   out = s;
   return true;
+}
+
+// The uses in the order of their keys, by two counting passes (the larger vertex, then stably the
+// smaller): the order among uses of one edge does not matter to the joins below.
+template <class Use>
+void sort_by_key(std::vector<Use>& uses, std::size_t points) {
+  std::vector<Use> other(uses.size());
+  for (const int shift : {0, 32}) {
+    std::vector<std::uint32_t> start(points + 1, 0);
+    for (const Use& u : uses) ++start[((u.key >> shift) & 0xffffffffu) + 1];
+    for (std::size_t v = 1; v <= points; ++v) start[v] += start[v - 1];
+    for (const Use& u : uses) other[start[(u.key >> shift) & 0xffffffffu]++] = u;
+    uses.swap(other);
+  }
 }
 
 }  // namespace
@@ -169,7 +180,7 @@ std::vector<Chart> build_charts(const std::vector<MeshTriangle>& triangles) {
       const std::uint32_t a = w.faces[f][k], b = w.faces[f][(k + 1) % 3];
       if (a != b) uses.push_back({edge_key(std::min(a, b), std::max(a, b)), static_cast<std::uint32_t>(f), a < b});
     }
-  std::sort(uses.begin(), uses.end(), [](const Use& l, const Use& r) { return l.key < r.key; });
+  sort_by_key(uses, w.points.size());
   const double cos_angle = std::cos(kChartAngle);
   Groups groups(n);
   for (std::size_t i = 0; i + 1 < uses.size(); ++i) {
