@@ -10,7 +10,6 @@
 
 #include "hmcrad/errors.hpp"
 #include "hmcrad/polynomial_fit.hpp"
-#include "hmcrad/solution.hpp"
 
 namespace hmcrad {
 

@@ -89,6 +89,12 @@ inline constexpr int kFitDepth = 4;
 // node's subtree walk at terms^2 a functional) stays on the few nodes with most hits
 // (docs/criteria.md, "Higher-order fits from the subtree").
 inline constexpr std::uint64_t kMinRaisedFitHits = 5000;
+// The degrees of the levels' fits the display uses (solution.hpp; the curvature test, refine.cpp, takes
+// the first): each node's C_p choice between kLevelFitDegree (a cubic: measured against 2 and the linear
+// fits alone) and kLevelFitMaxDegree where its hits allow (docs/criteria.md, "Higher-order fits from the
+// subtree").
+inline constexpr int kLevelFitDegree = 3;
+inline constexpr int kLevelFitMaxDegree = 9;
 PolynomialFit fit_polynomial(const Forest& forest, const NodeStatistics& statistics, NodeId id,
                              const Scene& scene, std::uint64_t photons, double watts_per_weight, int min_degree,
                              int max_degree);

@@ -68,11 +68,6 @@ LevelEstimate level_estimate(const PolynomialFit& poly, double s, double t, bool
 // depth. 3.5: measured against 3 with the raised degrees and the neighbour test (docs/criteria.md,
 // "Why kappa = 3.5").
 inline constexpr double kLepskiKappa = 3.5;
-// The degrees of the levels' fits the display uses: each node's C_p choice between kLevelFitDegree (a
-// cubic: measured against 2 and the linear fits alone) and kLevelFitMaxDegree where its hits allow
-// (docs/criteria.md, "Higher-order fits from the subtree").
-inline constexpr int kLevelFitDegree = 3;
-inline constexpr int kLevelFitMaxDegree = 9;
 
 // The usable polynomial fits of a forest's nodes. Only nodes with a subtree can have one (a leaf's three
 // functionals never determine a polynomial), so they are stored apart with an index: a fit is ~1 kB and
