@@ -58,16 +58,19 @@ bool has_obj_extension(const std::string& path) {
   return ext == ".obj";
 }
 
+// The readers list the files they read; each gets its digest here, whichever reader it was.
+MeshData with_digests(MeshData data) {
+  for (MeshFileDigest& file : data.files) file.sha256 = sha256_file(file.path);
+  return data;
+}
+
 }  // namespace
 
 MeshData read_mesh_file(const std::string& path, const MeshReadOptions& options) {
   // Plain OBJ files, the large scenes' usual format, are read here in one pass; anything else, and any
   // OBJ file outside that subset or with something wrong, by assimp (obj_reader.hpp).
   if (has_obj_extension(path))
-    if (std::optional<MeshData> plain = read_plain_obj(path, options)) {
-      for (MeshFileDigest& file : plain->files) file.sha256 = sha256_file(file.path);
-      return std::move(*plain);
-    }
+    if (std::optional<MeshData> plain = read_plain_obj(path, options)) return with_digests(std::move(*plain));
   return import_mesh_file(path, options);
 }
 
@@ -82,8 +85,7 @@ MeshData import_mesh_file(const std::string& path, const MeshReadOptions& option
   MeshData out;
   std::string error;
   if (!import(path.c_str(), &options, &out, &error)) throw InputError(error);
-  for (MeshFileDigest& file : out.files) file.sha256 = sha256_file(file.path);
-  return out;
+  return with_digests(std::move(out));
 }
 
 std::string sha256_file(const std::string& path) {

@@ -6,7 +6,6 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <unordered_map>
 #include <vector>
 
 namespace hmcrad {
@@ -176,10 +175,6 @@ int corner(std::string_view s, std::int64_t counts[3], std::int64_t& v, std::int
   return (t = index(ts, counts[1])) < 0 ? -1 : 3;
 }
 
-}  // namespace
-
-namespace {
-
 // A number's parts as assimp reads them: the integer digits, and the first 15 fraction digits as an
 // integer with their count (`skipped` if there were more).
 struct NumberParts {
@@ -270,7 +265,7 @@ std::optional<MeshData> read_plain_obj(const std::string& path, const MeshReadOp
     const std::string_view key = w.word[0];
     float p[3];
     if (key == "v") {
-      if (w.overflow || w.count != 4) return false;
+      if (w.count != 4) return false;
       double c[3];
       for (int k = 0; k < 3; ++k) {
         const std::optional<double> x = parse_obj_coordinate(w.word[1 + k]);
