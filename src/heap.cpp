@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <fstream>
@@ -66,6 +67,13 @@ void advise_huge_pages() {
   if (top <= start) return;
   // Advice only: a kernel without transparent huge pages refuses it, and the heap works as before.
   if (madvise(reinterpret_cast<void*>(start), top - start, MADV_HUGEPAGE) == 0) from = top;
+}
+
+std::size_t reservable_count(std::size_t bound, std::size_t bytes_each) {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0 || bytes_each == 0) return bound;
+  const std::size_t quarter = std::size_t(pages) / 4 * std::size_t(page);
+  return std::min(bound, quarter / bytes_each);
 }
 
 void advise_thread_heap_huge_pages() {

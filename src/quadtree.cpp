@@ -46,6 +46,18 @@ NodeId Forest::push(const Node& n) {
   return id;
 }
 
+void Forest::reserve(std::size_t nodes) {
+  parent_.reserve(nodes);
+  first_child_.reserve(nodes);
+  patch_.reserve(nodes);
+  depth_.reserve(nodes);
+  role_.reserve(nodes);
+  cell_.reserve(nodes);
+  ix_.reserve(nodes);
+  iy_.reserve(nodes);
+  start_photon_.reserve(nodes);
+}
+
 Node Forest::node(NodeId id) const {
   return Node{parent_[id], first_child_[id], patch_[id], depth_[id], role_[id], cell_[id], ix_[id], iy_[id],
               start_photon_[id]};

@@ -138,6 +138,16 @@ void NodeStatistics::resize(std::size_t nodes) {
   next_stage.resize(nodes, 0);
 }
 
+void NodeStatistics::reserve(std::size_t nodes) {
+  hits.reserve(nodes);
+  weight.reserve(nodes);
+  weight_sq.reserve(nodes);
+  moment1.reserve(nodes);
+  moment2.reserve(nodes);
+  preview_base.reserve(nodes);
+  next_stage.reserve(nodes);
+}
+
 void NodeStatistics::add(const Forest& forest, NodeId id, std::uint64_t h, const Rgb& w, const Rgb& w2,
                          const Rgb& m1, const Rgb& m2) {
   Rgb m[kBasis] = {m1, m2};

@@ -1,4 +1,5 @@
 #pragma once
+#include <cstddef>
 // The process's heap as a run wants it: freed memory kept, fresh memory backed by transparent huge
 // pages (docs/performance.md, "Fresh pages and huge pages"). Advice only: where the kernel or the
 // allocator does not follow it, nothing changes but the page faults' count.
@@ -16,5 +17,9 @@ void advise_huge_pages();
 // a heap of its own, mapped 64 MB at a time): parallel_for's workers call it, so that what they
 // allocate at the end of a run (the display solution's fits) faults in 2 MB at a time.
 void advise_thread_heap_huge_pages();
+// How many elements of `bytes_each` bytes to reserve up front for arrays that may grow to `bound`
+// elements: the bound, or what a quarter of the machine's physical memory holds if that is less (a
+// reservation is address space, but an allocator or a strict overcommit setting may refuse more).
+std::size_t reservable_count(std::size_t bound, std::size_t bytes_each);
 
 }  // namespace hmcrad

@@ -187,6 +187,11 @@ class Forest {
   NodeId root(int patch) const { return roots_[patch]; }
   std::size_t size() const { return first_child_.size(); }
   int max_depth() const { return max_depth_; }
+  // Room for `nodes` nodes in every per-node array, so that splits up to that size never move them.
+  void reserve(std::size_t nodes);
+  static constexpr std::size_t kBytesPerNode = 2 * sizeof(NodeId) + sizeof(std::int32_t) + sizeof(std::uint8_t) +
+                                               sizeof(Role) + sizeof(Cell) + 2 * sizeof(std::uint32_t) +
+                                               sizeof(std::uint64_t);
 
   // One node's fields, gathered.
   Node node(NodeId id) const;

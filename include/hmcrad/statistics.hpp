@@ -82,6 +82,9 @@ class EpochTally {
   // Empties the tally and sizes it to `node_count` rows.
   void reset(std::size_t node_count);
   std::size_t node_count() const { return data_.size() / kFields; }
+  // Room for `nodes` rows, so that reset() up to that size never moves the rows.
+  void reserve(std::size_t nodes) { data_.reserve(nodes * kFields); }
+  static constexpr std::size_t kBytesPerNode = kFields * sizeof(std::uint64_t);
   void record(NodeId id, const Hit& hit, const BasisValues& basis) {
     std::uint64_t* r = row(id);
     if (r[TallyFields::kHits] == 0) touched_.push_back(id);
@@ -144,6 +147,10 @@ struct NodeStatistics {
   std::size_t size() const { return hits.size(); }
   // Grows to `nodes` entries; new nodes start empty (what a node created by a split has seen).
   void resize(std::size_t nodes);
+  // Room for `nodes` entries in every array, so that growing up to that size never moves them.
+  void reserve(std::size_t nodes);
+  static constexpr std::size_t kBytesPerNode =
+      2 * sizeof(std::uint64_t) + 4 * sizeof(Rgb) + sizeof(std::uint32_t);
 
   // Adds a hit total at node `id` (a deepest node) to it and to all of its ancestors; the moments in
   // the basis of `id`, mapped into each ancestor's.
