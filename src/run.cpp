@@ -177,7 +177,6 @@ struct Loop {
     std::uint64_t entered = now(), ready = 0, first_epoch = 0, last_epoch = 0;
   } timeline;
   bool wrote_checkpoint = false;                  // this run wrote checkpoint_path (or resumed from it)
-  std::size_t room = 0;                           // nodes the per-node arrays are reserved for (run())
 
   // Root: the error of the current state against the reference, recorded in the epoch's history.
   void measure(EpochRecord& record) {
@@ -220,13 +219,6 @@ struct Loop {
     std::vector<EpochTally> thread_tallies;
     const int threads = options.threads > 0 ? options.threads : default_threads();
     warn_if_threads_share_cores(threads);
-    try {
-      tally.reserve(room);
-      thread_tallies.resize(std::size_t(threads - 1));
-      for (EpochTally& t : thread_tallies) t.reserve(room);
-    } catch (const std::bad_alloc&) {  // refused: the tallies grow as before
-    }
-    advise_huge_pages();  // the room beyond the heap's advised start, before its first page is touched
     const SlowDown slow = test_slow_down(comm.rank());
     std::uint64_t traced = 0;  // photons this rank traced
     progress.update(state.photons_done, state.forest.current_count());
@@ -697,22 +689,21 @@ int run(const Scene& scene, const RunOptions& options, const Comm& comm) {
                                  "; lower min_depth or raise max_nodes"))
       return kExitInputError;
   }
-  // Splits append 16 nodes each to the forest's arrays, the root's statistics and every tally. Grown
-  // by doubling, each array was copied into fresh memory whenever it filled: on the office at 3x10^6
-  // photons two epochs' splits took 14 and 35 ms instead of about 1 ms (docs/performance.md, "Room
-  // for the forest"). Reserved for max_nodes once (the node's ranks sharing the cap), they never move;
-  // untouched, the room costs no memory. Where the system refuses it, they grow as before.
+  // Splits append 16 nodes each to the forest's arrays and the root's statistics. Grown by doubling,
+  // each array was copied whenever it filled, in the split's epoch: on the office at 3x10^6 photons
+  // two epochs' splits took 14 and 35 ms instead of about 1 ms (docs/performance.md, "Room for the
+  // forest"). Reserved for max_nodes once (the node's ranks sharing the cap), they never move;
+  // untouched, the room costs no memory. Where the system refuses it, they grow as before. (The
+  // tallies are not reserved: measured, their tracing was slower.)
   if (!loop.uniform) {
-    const int threads = options.threads > 0 ? options.threads : default_threads();
-    const std::size_t bytes = Forest::kBytesPerNode + std::size_t(threads) * EpochTally::kBytesPerNode +
-                              (comm.is_root() ? NodeStatistics::kBytesPerNode : 0);
-    loop.room = reservable_count(scene.settings.max_nodes, bytes * std::size_t(comm.node_size()));
+    const std::size_t bytes = Forest::kBytesPerNode + (comm.is_root() ? NodeStatistics::kBytesPerNode : 0);
+    const std::size_t room = reservable_count(scene.settings.max_nodes, bytes * std::size_t(comm.node_size()));
     try {
-      loop.state.forest.reserve(loop.room);
-      if (comm.is_root()) loop.state.statistics.reserve(loop.room);
-    } catch (const std::bad_alloc&) {
-      loop.room = 0;
+      loop.state.forest.reserve(room);
+      if (comm.is_root()) loop.state.statistics.reserve(room);
+    } catch (const std::bad_alloc&) {  // refused: the arrays grow as before
     }
+    advise_huge_pages();  // the room beyond the heap's advised start, before its first page is touched
   }
   // What fails now (a full disk, a write error on the root) is seen by one rank while the others wait
   // in a collective: end them all, with this rank's message, rather than let the job hang.

@@ -92,3 +92,14 @@ TEST(Heap, AWorkerThreadsArenaIsAdvisedForHugePages) {
   else
     EXPECT_EQ((flags + " ").find(" hg "), std::string::npos) << flags;
 }
+
+// The room run() reserves for the forest: the bound where it fits in a quarter of the machine's
+// memory, else what does (a bound of 2^31 nodes of 1 kB each would be 2 TB).
+TEST(Heap, ReservableCountIsTheBoundOrAQuarterOfTheMemory) {
+  EXPECT_EQ(hmcrad::reservable_count(1000, 147), 1000u);
+  const std::size_t huge = std::size_t(1) << 31;
+  const std::size_t room = hmcrad::reservable_count(huge, 1024);
+  EXPECT_LT(room, huge);
+  EXPECT_GT(room, 0u);
+  EXPECT_EQ(hmcrad::reservable_count(huge, 2048), room / 2);
+}

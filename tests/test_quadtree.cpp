@@ -171,6 +171,35 @@ TEST(Forest, SplitPromotesPreviewsAndAppendsNewOnes) {
   EXPECT_THROW(t.split(NodeId(f.size()), 2000), std::logic_error);
 }
 
+// Room reserved up front (run() reserves for max_nodes): splits append into it without moving any
+// array, and build the same forest and statistics as arrays that grow on their own.
+TEST(Forest, ReservedRoomKeepsTheArraysInPlaceAndChangesNoNode) {
+  Tree grown(Forest::adaptive(3, 5)), roomy(Forest::adaptive(3, 5));
+  roomy.f.reserve(4096);
+  roomy.st.reserve(4096);
+  const NodeId* children = roomy.f.first_children().data();
+  const std::uint64_t* hits = roomy.st.hits.data();
+  const Rgb* moments = roomy.st.moment2.data();
+  for (std::uint64_t photon = 1; grown.f.size() + 16 <= 4096; ++photon) {
+    std::vector<NodeId> current = grown.f.current_nodes();
+    std::erase_if(current, [&](NodeId id) { return grown.f.split_cost(id) == 0; });
+    ASSERT_FALSE(current.empty());
+    const NodeId id = current[photon * 7 % current.size()];  // scattered over the patches and depths
+    grown.add(grown.f.first_child(id), photon, Rgb(1, 2, 3), Rgb(1, 4, 9));
+    roomy.add(roomy.f.first_child(id), photon, Rgb(1, 2, 3), Rgb(1, 4, 9));
+    grown.split(id, photon);
+    roomy.split(id, photon);
+  }
+  EXPECT_GT(roomy.f.size(), 4000u);
+  EXPECT_EQ(roomy.f.first_children().data(), children);
+  EXPECT_EQ(roomy.st.hits.data(), hits);
+  EXPECT_EQ(roomy.st.moment2.data(), moments);
+  EXPECT_EQ(roomy.f.nodes(), grown.f.nodes());
+  EXPECT_EQ(roomy.st.hits, grown.st.hits);
+  EXPECT_EQ(roomy.st.weight, grown.st.weight);
+  EXPECT_EQ(roomy.st.preview_base, grown.st.preview_base);
+}
+
 TEST(Forest, SplitStopsCreatingPreviewsAtTheDepthLimit) {
   Forest f = Forest::adaptive(1, 2);
   f.split(f.root(0), 5);

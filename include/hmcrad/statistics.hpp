@@ -82,9 +82,6 @@ class EpochTally {
   // Empties the tally and sizes it to `node_count` rows.
   void reset(std::size_t node_count);
   std::size_t node_count() const { return data_.size() / kFields; }
-  // Room for `nodes` rows, so that reset() up to that size never moves the rows.
-  void reserve(std::size_t nodes) { data_.reserve(nodes * kFields); }
-  static constexpr std::size_t kBytesPerNode = kFields * sizeof(std::uint64_t);
   void record(NodeId id, const Hit& hit, const BasisValues& basis) {
     std::uint64_t* r = row(id);
     if (r[TallyFields::kHits] == 0) touched_.push_back(id);
