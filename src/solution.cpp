@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <utility>
 
@@ -253,15 +254,13 @@ void Solution::build(int threads) {
   const Forest& f = forest();
   const bool fitted = linear_ || estimator_ == Estimator::levels;
   node_irradiance_.assign(f.size(), Rgb{});
+  std::vector<Rgb> node_variance(estimator_ == Estimator::levels ? f.size() : 0);
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
   const std::uint64_t photons = state_->photons_done;
   const double wpw = meta_->watts_per_weight;
-  // Only the leaves' values and slopes are kept: the fits serve this loop alone.
-  const LevelFitTable level_fits =
-      estimator_ == Estimator::levels
-          ? fit_levels(f, state_->statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads)
-          : LevelFitTable{};
-  const LevelFits levels{f, state_->statistics, scene(), photons, wpw, &level_fits};
+  if (estimator_ == Estimator::levels)
+    level_fits_ = fit_levels(f, state_->statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads);
+  const LevelFits levels{f, state_->statistics, scene(), photons, wpw, &level_fits_};
   // Every leaf, patch and edge table below is computed from the inputs alone into its own slot.
   const std::vector<NodeId> leaves = f.current_nodes();
   parallel_for(leaves.size(), threads, [&](std::size_t i) {
@@ -275,6 +274,7 @@ void Solution::build(int threads) {
       node.patch_point(centre[0], centre[1], s, t);
       const LevelEstimate e = choose_level(levels, id, s, t);
       node_irradiance_[id] = e.value;
+      node_variance[id] = e.variance;
       ds[id] = e.fit.ds, dt[id] = e.fit.dt;
       return;
     }
@@ -289,10 +289,18 @@ void Solution::build(int threads) {
     tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt)
                            : patch_leaves(f, int(p), node_irradiance_));
     tris[p]->clamp_nonnegative();
-    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, state_->statistics, int(p));
+    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, state_->statistics, int(p), &node_variance);
   }, 8);
   triangulations_.reserve(patches);
   for (std::optional<PatchTriangulation>& tri : tris) triangulations_.push_back(std::move(*tri));
+  if (estimator_ == Estimator::levels) {
+    curvature_levels_.resize(patches);
+    for (std::size_t p = 0; p < patches; ++p) {
+      const std::size_t n = triangulations_[p].leaves().size();
+      curvature_levels_[p] = std::make_unique<std::atomic<NodeId>[]>(n);
+      for (std::size_t i = 0; i < n; ++i) curvature_levels_[p][i].store(kUnknownLevel, std::memory_order_relaxed);
+    }
+  }
   for (Rgb& e : node_irradiance_) e = nonnegative(e);
 }
 
@@ -301,8 +309,25 @@ Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const 
   if (!interpolate) return tri.constant(s, t);
   if (estimator_ != Estimator::levels) return tri.interpolate(s, t);
   const LevelFits context{forest(), state_->statistics, scene(), state_->photons_done,
-                          meta_->watts_per_weight, nullptr};
-  return edge_display(context, tri, edges_[patch], s, t);
+                          meta_->watts_per_weight, &level_fits_};
+  const std::uint32_t leaf = tri.locate(s, t).leaf;
+  std::atomic<NodeId>& cached = curvature_levels_[patch][leaf];
+  NodeId level = cached.load(std::memory_order_relaxed);
+  if (level == kUnknownLevel) {
+    level = curvature_level(context, tri, edges_[patch], leaf);
+    cached.store(level, std::memory_order_relaxed);
+  }
+  return polynomial_display(context, tri, edges_[patch], level, s, t);
+}
+
+Rgb polynomial_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, NodeId level,
+                       double s, double t) {
+  const Rgb shown = edge_display(context, tri, edges, s, t);
+  const PolynomialFit* poly = level == kNoNode || !context.fits ? nullptr : context.fits->find(level);
+  if (!poly) return shown;
+  const TriangleLocation at = tri.locate(s, t);
+  s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
+  return curvature_corrected(shown, *poly, tri, at, edge_distance(context.forest.node(edges.leaf[at.leaf]), s, t));
 }
 
 double edge_distance(const Node& node, double s, double t) {
@@ -330,9 +355,12 @@ Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_varia
   return out;
 }
 
-PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch) {
+PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch,
+                       const std::vector<Rgb>* vertex_variance) {
   PatchEdges out;
   out.leaf = patch_leaf_nodes(forest, patch);
+  if (vertex_variance)
+    for (NodeId id : out.leaf) out.variance.push_back((*vertex_variance)[id]);
   out.mean_weight.reserve(out.leaf.size());
   for (NodeId id : out.leaf) {
     NodeId judge = id;
@@ -396,6 +424,103 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
   }
   return nonnegative(step ? edge_corrected(interpolated, limited, variance, distance, kEdgeStepZFrom, kEdgeStepZTo)
                           : edge_corrected(interpolated, limited, variance, distance));
+}
+
+namespace {
+
+// The interpolation's bias C at (s, t) by `poly`, a point in triangle `tri_index` with barycentric
+// weights `bary`, and its variance.
+void curvature(const PolynomialFit& poly, const PatchTriangulation& tri, std::uint32_t tri_index,
+               const std::array<double, 3>& bary, double s, double t, Rgb& value, Rgb& variance) {
+  const auto& corner = tri.triangles()[tri_index].v;
+  PolynomialFit::WeightedPoint points[4] = {{s, t, 1.0}};
+  for (int k = 0; k < 3; ++k) points[k + 1] = {tri.vertices()[corner[k]].s, tri.vertices()[corner[k]].t, -bary[k]};
+  poly.combination(points, 4, value, variance);
+}
+
+// Whether a level's polynomial agrees with the values of the triangle's vertices: two estimates of the
+// light there, so within kappa of their difference's standard deviation (independent estimates).
+bool describes(const PolynomialFit& poly, const PatchTriangulation& tri, const PatchEdges& edges,
+               std::uint32_t tri_index, double kappa) {
+  for (std::uint32_t v : tri.triangles()[tri_index].v) {
+    const TriVertex& vertex = tri.vertices()[v];
+    Rgb value, variance;
+    poly.estimate(vertex.s, vertex.t, value, variance);
+    for (int ch = 0; ch < kChannels; ++ch) {
+      const double d = value[ch] - vertex.value[ch];
+      const double other = vertex.leaf < edges.variance.size() ? edges.variance[vertex.leaf][ch] : 0.0;
+      if (d * d > kappa * kappa * (variance[ch] + other)) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, const PatchEdges& edges,
+                       std::uint32_t leaf, double kappa) {
+  const std::span<const std::uint32_t> star = tri.star(leaf);
+  for (std::uint32_t k : star) {
+    Rgb lo, hi;
+    for (int c = 0; c < 3; ++c) {
+      const Rgb& v = tri.vertices()[tri.triangles()[k].v[c]].value;
+      for (int ch = 0; ch < kChannels; ++ch) {
+        lo[ch] = c == 0 ? v[ch] : std::min(lo[ch], v[ch]);
+        hi[ch] = c == 0 ? v[ch] : std::max(hi[ch], v[ch]);
+      }
+    }
+    if (edge_contrast(lo, hi)) return kNoNode;
+  }
+  // C at each star triangle's centroid, for every level accepted so far (finest first).
+  constexpr std::array<double, 3> kCentroid{1.0 / 3, 1.0 / 3, 1.0 / 3};
+  std::vector<Rgb> accepted_value, accepted_variance;  // star.size() per level
+  NodeId chosen = kNoNode;
+  const Forest& forest = fits.forest;
+  for (NodeId id = edges.leaf[leaf]; id != kNoNode; id = forest.parent(id)) {
+    const PolynomialFit* poly = fits.fits ? fits.fits->find(id) : nullptr;
+    if (!poly) continue;
+    if (forest.parent(id) != kNoNode && since_split_share(forest, fits.statistics, id) < kMinSinceSplitShare) continue;
+    const Node cell = forest.node(id);
+    bool holds = true;
+    for (std::uint32_t k : star)
+      for (std::uint32_t v : tri.triangles()[k].v)
+        if (edge_distance(cell, tri.vertices()[v].s, tri.vertices()[v].t) < -1e-12) holds = false;
+    if (!holds) continue;  // a coarser cell may hold the star
+    for (std::uint32_t k : star)
+      if (!describes(*poly, tri, edges, k, kappa)) return chosen;
+    std::vector<Rgb> value(star.size()), variance(star.size());
+    for (std::size_t i = 0; i < star.size(); ++i) {
+      const auto& corner = tri.triangles()[star[i]].v;
+      double s = 0, t = 0;
+      for (int c = 0; c < 3; ++c) s += tri.vertices()[corner[c]].s / 3, t += tri.vertices()[corner[c]].t / 3;
+      curvature(*poly, tri, star[i], kCentroid, s, t, value[i], variance[i]);
+    }
+    for (std::size_t j = 0; j < accepted_value.size(); ++j)
+      for (int ch = 0; ch < kChannels; ++ch) {
+        const double d = value[j % star.size()][ch] - accepted_value[j][ch];
+        if (d * d > kappa * kappa * accepted_variance[j][ch]) return chosen;
+      }
+    accepted_value.insert(accepted_value.end(), value.begin(), value.end());
+    accepted_variance.insert(accepted_variance.end(), variance.begin(), variance.end());
+    chosen = id;
+  }
+  return chosen;
+}
+
+Rgb curvature_corrected(const Rgb& shown, const PolynomialFit& poly, const PatchTriangulation& tri,
+                        const TriangleLocation& at, double distance) {
+  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
+  const double band = x * x * (3 - 2 * x);
+  if (!(band > 0)) return shown;
+  const auto& corner = tri.triangles()[at.triangle].v;
+  double s = 0, t = 0;
+  for (int k = 0; k < 3; ++k) s += at.bary[k] * tri.vertices()[corner[k]].s, t += at.bary[k] * tri.vertices()[corner[k]].t;
+  Rgb c, variance;
+  curvature(poly, tri, at.triangle, at.bary, s, t, c, variance);
+  Rgb out = shown;
+  for (int ch = 0; ch < kChannels; ++ch)
+    if (c[ch] != 0) out[ch] += band * std::max(0.0, 1 - variance[ch] / (c[ch] * c[ch])) * c[ch];
+  return nonnegative(out);
 }
 
 }  // namespace hmcrad
