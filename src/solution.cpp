@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
-#include <span>
 #include <stdexcept>
 #include <utility>
 
@@ -254,7 +253,6 @@ void Solution::build(int threads) {
   const Forest& f = forest();
   const bool fitted = linear_ || estimator_ == Estimator::levels;
   node_irradiance_.assign(f.size(), Rgb{});
-  std::vector<Rgb> node_variance(estimator_ == Estimator::levels ? f.size() : 0);
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
   const std::uint64_t photons = state_->photons_done;
   const double wpw = meta_->watts_per_weight;
@@ -274,7 +272,6 @@ void Solution::build(int threads) {
       node.patch_point(centre[0], centre[1], s, t);
       const LevelEstimate e = choose_level(levels, id, s, t);
       node_irradiance_[id] = e.value;
-      node_variance[id] = e.variance;
       ds[id] = e.fit.ds, dt[id] = e.fit.dt;
       return;
     }
@@ -289,14 +286,16 @@ void Solution::build(int threads) {
     tris[p].emplace(fitted ? patch_leaves(f, int(p), node_irradiance_, ds, dt)
                            : patch_leaves(f, int(p), node_irradiance_));
     tris[p]->clamp_nonnegative();
-    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, state_->statistics, int(p), &node_variance);
+    if (estimator_ == Estimator::levels) edges_[p] = patch_edges(f, state_->statistics, int(p));
   }, 8);
   triangulations_.reserve(patches);
   for (std::optional<PatchTriangulation>& tri : tris) triangulations_.push_back(std::move(*tri));
   if (estimator_ == Estimator::levels) {
     curvature_levels_.resize(patches);
     for (std::size_t p = 0; p < patches; ++p) {
-      const std::size_t n = triangulations_[p].leaves().size();
+      const PatchTriangulation& tri = triangulations_[p];
+      const std::span<const std::uint32_t> last = tri.star(std::uint32_t(tri.leaves().size() - 1));
+      const std::size_t n = std::size_t(last.data() + last.size() - tri.star(0).data());
       curvature_levels_[p] = std::make_unique<std::atomic<NodeId>[]>(n);
       for (std::size_t i = 0; i < n; ++i) curvature_levels_[p][i].store(kUnknownLevel, std::memory_order_relaxed);
     }
@@ -310,11 +309,16 @@ Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const 
   if (estimator_ != Estimator::levels) return tri.interpolate(s, t);
   const LevelFits context{forest(), state_->statistics, scene(), state_->photons_done,
                           meta_->watts_per_weight, &level_fits_};
-  const std::uint32_t leaf = tri.locate(s, t).leaf;
-  std::atomic<NodeId>& cached = curvature_levels_[patch][leaf];
+  const TriangleLocation at = tri.locate(s, t);
+  const std::span<const std::uint32_t> star = tri.star(at.leaf);
+  const std::size_t slot = std::size_t(std::find(star.begin(), star.end(), at.triangle) - star.begin());
+  const NodeId leaf = edges_[patch].leaf[at.leaf];
+  if (slot == star.size())  // not in its leaf's star (does not happen): unremembered
+    return polynomial_display(context, tri, edges_[patch], curvature_level(context, tri, at.triangle, leaf), s, t);
+  std::atomic<NodeId>& cached = curvature_levels_[patch][std::size_t(star.data() - tri.star(0).data()) + slot];
   NodeId level = cached.load(std::memory_order_relaxed);
   if (level == kUnknownLevel) {
-    level = curvature_level(context, tri, edges_[patch], leaf);
+    level = curvature_level(context, tri, at.triangle, leaf);
     cached.store(level, std::memory_order_relaxed);
   }
   return polynomial_display(context, tri, edges_[patch], level, s, t);
@@ -355,12 +359,9 @@ Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_varia
   return out;
 }
 
-PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch,
-                       const std::vector<Rgb>* vertex_variance) {
+PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch) {
   PatchEdges out;
   out.leaf = patch_leaf_nodes(forest, patch);
-  if (vertex_variance)
-    for (NodeId id : out.leaf) out.variance.push_back((*vertex_variance)[id]);
   out.mean_weight.reserve(out.leaf.size());
   for (NodeId id : out.leaf) {
     NodeId judge = id;
@@ -438,18 +439,16 @@ void curvature(const PolynomialFit& poly, const PatchTriangulation& tri, std::ui
   poly.combination(points, 4, value, variance);
 }
 
-// Whether a level's polynomial agrees with the values of the triangle's vertices: two estimates of the
-// light there, so within kappa of their difference's standard deviation (independent estimates).
-bool describes(const PolynomialFit& poly, const PatchTriangulation& tri, const PatchEdges& edges,
-               std::uint32_t tri_index, double kappa) {
-  for (std::uint32_t v : tri.triangles()[tri_index].v) {
+// Whether a level's polynomial reproduces the values of the triangle's vertices: within kappa of
+// sqrt(2 Var P(v)) of each, the spread of two estimates as precise as P.
+bool describes(const PolynomialFit& poly, const PatchTriangulation& tri, std::uint32_t triangle, double kappa) {
+  for (std::uint32_t v : tri.triangles()[triangle].v) {
     const TriVertex& vertex = tri.vertices()[v];
     Rgb value, variance;
     poly.estimate(vertex.s, vertex.t, value, variance);
     for (int ch = 0; ch < kChannels; ++ch) {
       const double d = value[ch] - vertex.value[ch];
-      const double other = vertex.leaf < edges.variance.size() ? edges.variance[vertex.leaf][ch] : 0.0;
-      if (d * d > kappa * kappa * (variance[ch] + other)) return false;
+      if (d * d > kappa * kappa * 2 * variance[ch]) return false;
     }
   }
   return true;
@@ -457,51 +456,40 @@ bool describes(const PolynomialFit& poly, const PatchTriangulation& tri, const P
 
 }  // namespace
 
-NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, const PatchEdges& edges,
-                       std::uint32_t leaf, double kappa) {
-  const std::span<const std::uint32_t> star = tri.star(leaf);
-  for (std::uint32_t k : star) {
-    Rgb lo, hi;
-    for (int c = 0; c < 3; ++c) {
-      const Rgb& v = tri.vertices()[tri.triangles()[k].v[c]].value;
-      for (int ch = 0; ch < kChannels; ++ch) {
-        lo[ch] = c == 0 ? v[ch] : std::min(lo[ch], v[ch]);
-        hi[ch] = c == 0 ? v[ch] : std::max(hi[ch], v[ch]);
-      }
+NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std::uint32_t triangle, NodeId leaf,
+                       double kappa) {
+  const auto& corner = tri.triangles()[triangle].v;
+  Rgb lo, hi;
+  for (int c = 0; c < 3; ++c) {
+    const Rgb& v = tri.vertices()[corner[c]].value;
+    for (int ch = 0; ch < kChannels; ++ch) {
+      lo[ch] = c == 0 ? v[ch] : std::min(lo[ch], v[ch]);
+      hi[ch] = c == 0 ? v[ch] : std::max(hi[ch], v[ch]);
     }
-    if (edge_contrast(lo, hi)) return kNoNode;
   }
-  // C at each star triangle's centroid, for every level accepted so far (finest first).
-  constexpr std::array<double, 3> kCentroid{1.0 / 3, 1.0 / 3, 1.0 / 3};
-  std::vector<Rgb> accepted_value, accepted_variance;  // star.size() per level
+  if (edge_contrast(lo, hi)) return kNoNode;
+  double sc = 0, tc = 0;  // the triangle's centroid, where each level's C is compared
+  for (int c = 0; c < 3; ++c) sc += tri.vertices()[corner[c]].s / 3, tc += tri.vertices()[corner[c]].t / 3;
+  std::vector<Rgb> accepted_value, accepted_variance;  // finest first
   NodeId chosen = kNoNode;
   const Forest& forest = fits.forest;
-  for (NodeId id = edges.leaf[leaf]; id != kNoNode; id = forest.parent(id)) {
+  for (NodeId id = leaf; id != kNoNode; id = forest.parent(id)) {
     const PolynomialFit* poly = fits.fits ? fits.fits->find(id) : nullptr;
     if (!poly) continue;
     if (forest.parent(id) != kNoNode && since_split_share(forest, fits.statistics, id) < kMinSinceSplitShare) continue;
     const Node cell = forest.node(id);
     bool holds = true;
-    for (std::uint32_t k : star)
-      for (std::uint32_t v : tri.triangles()[k].v)
-        if (edge_distance(cell, tri.vertices()[v].s, tri.vertices()[v].t) < -1e-12) holds = false;
-    if (!holds) continue;  // a coarser cell may hold the star
-    for (std::uint32_t k : star)
-      if (!describes(*poly, tri, edges, k, kappa)) return chosen;
-    std::vector<Rgb> value(star.size()), variance(star.size());
-    for (std::size_t i = 0; i < star.size(); ++i) {
-      const auto& corner = tri.triangles()[star[i]].v;
-      double s = 0, t = 0;
-      for (int c = 0; c < 3; ++c) s += tri.vertices()[corner[c]].s / 3, t += tri.vertices()[corner[c]].t / 3;
-      curvature(*poly, tri, star[i], kCentroid, s, t, value[i], variance[i]);
-    }
+    for (std::uint32_t v : corner) holds &= edge_distance(cell, tri.vertices()[v].s, tri.vertices()[v].t) >= -1e-12;
+    if (!holds) continue;  // a coarser cell may hold the triangle
+    if (!describes(*poly, tri, triangle, kappa)) return chosen;
+    Rgb value, variance;
+    curvature(*poly, tri, triangle, {1.0 / 3, 1.0 / 3, 1.0 / 3}, sc, tc, value, variance);
     for (std::size_t j = 0; j < accepted_value.size(); ++j)
       for (int ch = 0; ch < kChannels; ++ch) {
-        const double d = value[j % star.size()][ch] - accepted_value[j][ch];
+        const double d = value[ch] - accepted_value[j][ch];
         if (d * d > kappa * kappa * accepted_variance[j][ch]) return chosen;
       }
-    accepted_value.insert(accepted_value.end(), value.begin(), value.end());
-    accepted_variance.insert(accepted_variance.end(), variance.begin(), variance.end());
+    accepted_value.push_back(value), accepted_variance.push_back(variance);
     chosen = id;
   }
   return chosen;

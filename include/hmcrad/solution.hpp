@@ -146,13 +146,8 @@ bool edge_contrast(const Rgb& lo, const Rgb& hi);
 struct PatchEdges {
   std::vector<NodeId> leaf;
   std::vector<Rgb> mean_weight;
-  // The variance of each leaf's vertex value (the chosen level's at its centre), by which
-  // curvature_level tests a polynomial against the vertices; empty: taken as 0.
-  std::vector<Rgb> variance;
 };
-// vertex_variance: by NodeId, the variance of each leaf's vertex value (or none).
-PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch,
-                       const std::vector<Rgb>* vertex_variance = nullptr);
+PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch);
 // The interpolated display at (s, t) of a patch whose triangulation `tri` carries the chosen levels'
 // values: tri.interpolate corrected by the edge rule with the leaf's own linear fit (level_estimate). A
 // leaf with too few hits to judge its own variance is judged by the variance its hits would have if the
@@ -165,18 +160,17 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
 // caustic's ramp) it is off by the light's own curvature: at x in a triangle with vertices v_k and
 // barycentric weights b_k, by C(x) = E(x) - sum_k b_k E(v_k), which is 0 at the vertices. A level's
 // polynomial fit P gives C and its variance (PolynomialFit::combination); the display adds it where it
-// is significant. Which level, per leaf (so one polynomial over the whole leaf, and the display stays
-// continuous inside it): Lepski's rule on C instead of E, along the leaf's chain, among the levels with
-// a polynomial fit whose cell holds every vertex of every triangle over the leaf (its star; no
-// extrapolation), not split just now (kMinSinceSplitShare), and consistent with those vertices' values
-// (|P(v) - value| <= kappa sqrt(Var P(v) + Var value) in every channel, a boundary vertex taking the
-// variance of the leaf it belongs to: the vertices are the chosen levels at the
-// neighbouring leaves, so a polynomial they contradict misses structure between them, a lamp's outline
-// or a shadow); the coarsest level whose C agrees with every finer eligible level's within kappa of that
-// level's standard deviation, at each star triangle's centroid. None where a star triangle spans a step
-// (edge_contrast): a polynomial's curvature across a step is its misfit. kNoNode: no correction.
-NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, const PatchEdges& edges,
-                       std::uint32_t leaf, double kappa = kLepskiKappa);
+// is significant. Which level, per triangle and leaf (the part of the triangle inside the leaf): Lepski's
+// rule on C instead of E, along the leaf's chain, among the levels with a polynomial fit whose cell
+// holds the triangle's three vertices (no extrapolation) and not split just now (kMinSinceSplitShare):
+// the coarsest level whose C at the triangle's centroid agrees with every finer eligible level's within
+// kappa of that level's standard deviation. The walk stops below the first level that does not
+// reproduce the vertices' values (|P(v) - value| <= kappa sqrt(2 Var P(v)) in every channel: the
+// vertices are the chosen levels at the neighbouring leaves, so a polynomial they contradict misses
+// structure between them, a lamp's outline or a shadow, and its curvature there is its misfit). None
+// where the triangle spans a step (edge_contrast). kNoNode: no correction.
+NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std::uint32_t triangle, NodeId leaf,
+                       double kappa = kLepskiKappa);
 // `shown` (the edge rule's display at a point `distance` inside its leaf, at `at` in `tri`) plus the
 // curvature C of `poly` there, per channel times max(0, 1 - Var C / C^2) (the weight of least squared
 // error for an unbiased correction of variance Var C, with C^2 - Var C estimating its square: 0 within
@@ -186,7 +180,7 @@ NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, con
 Rgb curvature_corrected(const Rgb& shown, const PolynomialFit& poly, const PatchTriangulation& tri,
                         const TriangleLocation& at, double distance);
 // The interpolated display of the levels estimator at (s, t): edge_display, corrected by the curvature
-// of `level`'s polynomial (curvature_level of the point's leaf; kNoNode: none).
+// of `level`'s polynomial (curvature_level of the point's triangle and leaf; kNoNode: none).
 Rgb polynomial_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, NodeId level,
                        double s, double t);
 
@@ -235,8 +229,9 @@ class Solution {
   std::vector<PatchTriangulation> triangulations_;  // of irradiance, one per patch
   std::vector<PatchEdges> edges_;                    // per patch, for the edge rule (levels only)
   LevelFitTable level_fits_;                         // levels only: the display reads the polynomials
-  // Per patch and leaf (triangulation order) its curvature_level, found when first asked for (the
-  // results writer's /mesh never asks): kUnknownLevel until then. Racing threads find the same node.
+  // Per patch, leaf and triangle of its star (PatchTriangulation::star, in that order) their
+  // curvature_level, found when first asked for (the results writer's /mesh never asks): kUnknownLevel
+  // until then. Racing threads find the same node.
   static constexpr NodeId kUnknownLevel = -2;
   std::vector<std::unique_ptr<std::atomic<NodeId>[]>> curvature_levels_;
 };
