@@ -256,12 +256,9 @@ void Solution::build(int threads) {
   std::vector<Rgb> ds(fitted ? f.size() : 0), dt(fitted ? f.size() : 0);
   const std::uint64_t photons = state_->photons_done;
   const double wpw = meta_->watts_per_weight;
-  // Only the leaves' values and slopes are kept: the fits serve this loop alone.
-  const LevelFitTable level_fits =
-      estimator_ == Estimator::levels
-          ? fit_levels(f, state_->statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads)
-          : LevelFitTable{};
-  const LevelFits levels{f, state_->statistics, scene(), photons, wpw, &level_fits};
+  if (estimator_ == Estimator::levels)
+    level_fits_ = fit_levels(f, state_->statistics, scene(), photons, wpw, kLevelFitDegree, kLevelFitMaxDegree, threads);
+  const LevelFits levels{f, state_->statistics, scene(), photons, wpw, &level_fits_};
   // Every leaf, patch and edge table below is computed from the inputs alone into its own slot.
   const std::vector<NodeId> leaves = f.current_nodes();
   parallel_for(leaves.size(), threads, [&](std::size_t i) {
@@ -293,6 +290,16 @@ void Solution::build(int threads) {
   }, 8);
   triangulations_.reserve(patches);
   for (std::optional<PatchTriangulation>& tri : tris) triangulations_.push_back(std::move(*tri));
+  if (estimator_ == Estimator::levels) {
+    curvature_levels_.resize(patches);
+    for (std::size_t p = 0; p < patches; ++p) {
+      const PatchTriangulation& tri = triangulations_[p];
+      const std::span<const std::uint32_t> last = tri.star(std::uint32_t(tri.leaves().size() - 1));
+      const std::size_t n = std::size_t(last.data() + last.size() - tri.star(0).data());
+      curvature_levels_[p] = std::make_unique<std::atomic<NodeId>[]>(n);
+      for (std::size_t i = 0; i < n; ++i) curvature_levels_[p][i].store(kUnknownLevel, std::memory_order_relaxed);
+    }
+  }
   for (Rgb& e : node_irradiance_) e = nonnegative(e);
 }
 
@@ -301,8 +308,30 @@ Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const 
   if (!interpolate) return tri.constant(s, t);
   if (estimator_ != Estimator::levels) return tri.interpolate(s, t);
   const LevelFits context{forest(), state_->statistics, scene(), state_->photons_done,
-                          meta_->watts_per_weight, nullptr};
-  return edge_display(context, tri, edges_[patch], s, t);
+                          meta_->watts_per_weight, &level_fits_};
+  const TriangleLocation at = tri.locate(s, t);
+  const std::span<const std::uint32_t> star = tri.star(at.leaf);
+  const std::size_t slot = std::size_t(std::find(star.begin(), star.end(), at.triangle) - star.begin());
+  const NodeId leaf = edges_[patch].leaf[at.leaf];
+  if (slot == star.size())  // not in its leaf's star (does not happen): unremembered
+    return polynomial_display(context, tri, edges_[patch], curvature_level(context, tri, at.triangle, leaf), s, t);
+  std::atomic<NodeId>& cached = curvature_levels_[patch][std::size_t(star.data() - tri.star(0).data()) + slot];
+  NodeId level = cached.load(std::memory_order_relaxed);
+  if (level == kUnknownLevel) {
+    level = curvature_level(context, tri, at.triangle, leaf);
+    cached.store(level, std::memory_order_relaxed);
+  }
+  return polynomial_display(context, tri, edges_[patch], level, s, t);
+}
+
+Rgb polynomial_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, NodeId level,
+                       double s, double t) {
+  const Rgb shown = edge_display(context, tri, edges, s, t);
+  const PolynomialFit* poly = level == kNoNode || !context.fits ? nullptr : context.fits->find(level);
+  if (!poly) return shown;
+  const TriangleLocation at = tri.locate(s, t);
+  s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
+  return curvature_corrected(shown, *poly, tri, at, edge_distance(context.forest.node(edges.leaf[at.leaf]), s, t));
 }
 
 double edge_distance(const Node& node, double s, double t) {
@@ -396,6 +425,90 @@ Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const 
   }
   return nonnegative(step ? edge_corrected(interpolated, limited, variance, distance, kEdgeStepZFrom, kEdgeStepZTo)
                           : edge_corrected(interpolated, limited, variance, distance));
+}
+
+namespace {
+
+// The interpolation's bias C at (s, t) by `poly`, a point in triangle `tri_index` with barycentric
+// weights `bary`, and its variance.
+void curvature(const PolynomialFit& poly, const PatchTriangulation& tri, std::uint32_t tri_index,
+               const std::array<double, 3>& bary, double s, double t, Rgb& value, Rgb& variance) {
+  const auto& corner = tri.triangles()[tri_index].v;
+  PolynomialFit::WeightedPoint points[4] = {{s, t, 1.0}};
+  for (int k = 0; k < 3; ++k) points[k + 1] = {tri.vertices()[corner[k]].s, tri.vertices()[corner[k]].t, -bary[k]};
+  poly.combination(points, 4, value, variance);
+}
+
+// Whether a level's polynomial reproduces the values of the triangle's vertices: within kappa of
+// sqrt(2 Var P(v)) of each, the spread of two estimates as precise as P.
+bool describes(const PolynomialFit& poly, const PatchTriangulation& tri, std::uint32_t triangle, double kappa) {
+  for (std::uint32_t v : tri.triangles()[triangle].v) {
+    const TriVertex& vertex = tri.vertices()[v];
+    Rgb value, variance;
+    poly.estimate(vertex.s, vertex.t, value, variance);
+    for (int ch = 0; ch < kChannels; ++ch) {
+      const double d = value[ch] - vertex.value[ch];
+      if (d * d > kappa * kappa * 2 * variance[ch]) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std::uint32_t triangle, NodeId leaf,
+                       double kappa) {
+  const auto& corner = tri.triangles()[triangle].v;
+  Rgb lo, hi;
+  for (int c = 0; c < 3; ++c) {
+    const Rgb& v = tri.vertices()[corner[c]].value;
+    for (int ch = 0; ch < kChannels; ++ch) {
+      lo[ch] = c == 0 ? v[ch] : std::min(lo[ch], v[ch]);
+      hi[ch] = c == 0 ? v[ch] : std::max(hi[ch], v[ch]);
+    }
+  }
+  if (edge_contrast(lo, hi)) return kNoNode;
+  double sc = 0, tc = 0;  // the triangle's centroid, where each level's C is compared
+  for (int c = 0; c < 3; ++c) sc += tri.vertices()[corner[c]].s / 3, tc += tri.vertices()[corner[c]].t / 3;
+  std::vector<Rgb> accepted_value, accepted_variance;  // finest first
+  NodeId chosen = kNoNode;
+  const Forest& forest = fits.forest;
+  for (NodeId id = leaf; id != kNoNode; id = forest.parent(id)) {
+    const PolynomialFit* poly = fits.fits ? fits.fits->find(id) : nullptr;
+    if (!poly) continue;
+    if (forest.parent(id) != kNoNode && since_split_share(forest, fits.statistics, id) < kMinSinceSplitShare) continue;
+    const Node cell = forest.node(id);
+    bool holds = true;
+    for (std::uint32_t v : corner) holds &= edge_distance(cell, tri.vertices()[v].s, tri.vertices()[v].t) >= -1e-12;
+    if (!holds) continue;  // a coarser cell may hold the triangle
+    if (!describes(*poly, tri, triangle, kappa)) return chosen;
+    Rgb value, variance;
+    curvature(*poly, tri, triangle, {1.0 / 3, 1.0 / 3, 1.0 / 3}, sc, tc, value, variance);
+    for (std::size_t j = 0; j < accepted_value.size(); ++j)
+      for (int ch = 0; ch < kChannels; ++ch) {
+        const double d = value[ch] - accepted_value[j][ch];
+        if (d * d > kappa * kappa * accepted_variance[j][ch]) return chosen;
+      }
+    accepted_value.push_back(value), accepted_variance.push_back(variance);
+    chosen = id;
+  }
+  return chosen;
+}
+
+Rgb curvature_corrected(const Rgb& shown, const PolynomialFit& poly, const PatchTriangulation& tri,
+                        const TriangleLocation& at, double distance) {
+  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
+  const double band = x * x * (3 - 2 * x);
+  if (!(band > 0)) return shown;
+  const auto& corner = tri.triangles()[at.triangle].v;
+  double s = 0, t = 0;
+  for (int k = 0; k < 3; ++k) s += at.bary[k] * tri.vertices()[corner[k]].s, t += at.bary[k] * tri.vertices()[corner[k]].t;
+  Rgb c, variance;
+  curvature(poly, tri, at.triangle, at.bary, s, t, c, variance);
+  Rgb out = shown;
+  for (int ch = 0; ch < kChannels; ++ch)
+    if (c[ch] != 0) out[ch] += band * std::max(0.0, 1 - variance[ch] / (c[ch] * c[ch])) * c[ch];
+  return nonnegative(out);
 }
 
 }  // namespace hmcrad
