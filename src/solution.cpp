@@ -46,6 +46,26 @@ NodeFit linear_fit(const Node& node, const NodeStatistics& statistics, NodeId id
 // finer levels by: such a level takes no part in the comparison.
 constexpr std::uint64_t kMinLevelHits = 16;
 
+// The edge rule's smoothstep in a point's distance inside its leaf: 0 on the leaf's boundary, 1 from
+// kEdgeBand inside, so a correction it weights vanishes where the leaf meets its neighbours and the
+// display stays continuous whatever each leaf's own fit says.
+double edge_band(double distance) {
+  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
+  return x * x * (3 - 2 * x);
+}
+
+// The lowest and the highest of a triangle's vertex values, per channel.
+void vertex_range(const PatchTriangulation& tri, std::uint32_t triangle, Rgb& lo, Rgb& hi) {
+  const auto& corner = tri.triangles()[triangle].v;
+  for (int k = 0; k < 3; ++k) {
+    const Rgb& v = tri.vertices()[corner[k]].value;
+    for (int ch = 0; ch < kChannels; ++ch) {
+      lo[ch] = k == 0 ? v[ch] : std::min(lo[ch], v[ch]);
+      hi[ch] = k == 0 ? v[ch] : std::max(hi[ch], v[ch]);
+    }
+  }
+}
+
 }  // namespace
 
 NodeFit fit_node(const Forest& forest, const NodeStatistics& statistics, NodeId id, const Scene& scene,
@@ -314,22 +334,21 @@ Rgb Solution::irradiance(int patch, double s, double t, bool interpolate) const 
   const std::size_t slot = std::size_t(std::find(star.begin(), star.end(), at.triangle) - star.begin());
   const NodeId leaf = edges_[patch].leaf[at.leaf];
   if (slot == star.size())  // not in its leaf's star (does not happen): unremembered
-    return polynomial_display(context, tri, edges_[patch], curvature_level(context, tri, at.triangle, leaf), s, t);
+    return polynomial_display(context, tri, edges_[patch], curvature_level(context, tri, at.triangle, leaf), at, s, t);
   std::atomic<NodeId>& cached = curvature_levels_[patch][std::size_t(star.data() - tri.star(0).data()) + slot];
   NodeId level = cached.load(std::memory_order_relaxed);
   if (level == kUnknownLevel) {
     level = curvature_level(context, tri, at.triangle, leaf);
     cached.store(level, std::memory_order_relaxed);
   }
-  return polynomial_display(context, tri, edges_[patch], level, s, t);
+  return polynomial_display(context, tri, edges_[patch], level, at, s, t);
 }
 
 Rgb polynomial_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, NodeId level,
-                       double s, double t) {
-  const Rgb shown = edge_display(context, tri, edges, s, t);
+                       const TriangleLocation& at, double s, double t) {
+  const Rgb shown = edge_display(context, tri, edges, at, s, t);
   const PolynomialFit* poly = level == kNoNode || !context.fits ? nullptr : context.fits->find(level);
   if (!poly) return shown;
-  const TriangleLocation at = tri.locate(s, t);
   s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
   return curvature_corrected(shown, *poly, tri, at, edge_distance(context.forest.node(edges.leaf[at.leaf]), s, t));
 }
@@ -343,10 +362,7 @@ double edge_distance(const Node& node, double s, double t) {
 
 Rgb edge_corrected(const Rgb& interpolated, const Rgb& own, const Rgb& own_variance, double distance,
                    double z_from, double z_to) {
-  // A smoothstep from 0 on the leaf's boundary to 1 at kEdgeBand inside: the correction vanishes where
-  // the leaf meets its neighbours, so the display is continuous whatever each leaf's own fit says.
-  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
-  const double band = x * x * (3 - 2 * x);
+  const double band = edge_band(distance);
   Rgb out = interpolated;
   if (!(band > 0)) return out;
   for (int ch = 0; ch < kChannels; ++ch) {
@@ -392,18 +408,12 @@ static Rgb centre_variance(const LevelFits& context, NodeId id) {
                         context.watts_per_weight, sc, tc).variance;
 }
 
-Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t) {
-  const TriangleLocation at = tri.locate(s, t);
+Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges,
+                 const TriangleLocation& at, double s, double t) {
   const auto& corner = tri.triangles()[at.triangle].v;
   Rgb interpolated, lo, hi;
-  for (int k = 0; k < 3; ++k) {
-    const Rgb& v = tri.vertices()[corner[k]].value;
-    interpolated += v * at.bary[k];
-    for (int ch = 0; ch < kChannels; ++ch) {
-      lo[ch] = k == 0 ? v[ch] : std::min(lo[ch], v[ch]);
-      hi[ch] = k == 0 ? v[ch] : std::max(hi[ch], v[ch]);
-    }
-  }
+  for (int k = 0; k < 3; ++k) interpolated += tri.vertices()[corner[k]].value * at.bary[k];
+  vertex_range(tri, at.triangle, lo, hi);
   s = std::clamp(s, 0.0, 1.0), t = std::clamp(t, 0.0, 1.0);
   const NodeId id = edges.leaf[at.leaf];
   const double distance = edge_distance(context.forest.node(id), s, t);
@@ -460,13 +470,7 @@ NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std
                        double kappa) {
   const auto& corner = tri.triangles()[triangle].v;
   Rgb lo, hi;
-  for (int c = 0; c < 3; ++c) {
-    const Rgb& v = tri.vertices()[corner[c]].value;
-    for (int ch = 0; ch < kChannels; ++ch) {
-      lo[ch] = c == 0 ? v[ch] : std::min(lo[ch], v[ch]);
-      hi[ch] = c == 0 ? v[ch] : std::max(hi[ch], v[ch]);
-    }
-  }
+  vertex_range(tri, triangle, lo, hi);
   if (edge_contrast(lo, hi)) return kNoNode;
   double sc = 0, tc = 0;  // the triangle's centroid, where each level's C is compared
   for (int c = 0; c < 3; ++c) sc += tri.vertices()[corner[c]].s / 3, tc += tri.vertices()[corner[c]].t / 3;
@@ -497,8 +501,7 @@ NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std
 
 Rgb curvature_corrected(const Rgb& shown, const PolynomialFit& poly, const PatchTriangulation& tri,
                         const TriangleLocation& at, double distance) {
-  const double x = std::clamp(distance / kEdgeBand, 0.0, 1.0);
-  const double band = x * x * (3 - 2 * x);
+  const double band = edge_band(distance);
   if (!(band > 0)) return shown;
   const auto& corner = tri.triangles()[at.triangle].v;
   double s = 0, t = 0;

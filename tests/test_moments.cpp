@@ -701,13 +701,15 @@ struct EdgeGrid {
     edges = patch_edges(tree.f, tree.st, 0);
   }
   LevelFits context() const { return {tree.f, tree.st, scene, photons, 1.0, &fits}; }
-  double display(double s, double t) const { return edge_display(context(), tri[0], edges, s, t)[0]; }
+  double display(double s, double t) const { return edge_display(context(), tri[0], edges, tri[0].locate(s, t), s, t)[0]; }
   double plain(double s, double t) const { return tri[0].interpolate(s, t)[0]; }
   NodeId level(double s, double t) const {
     const TriangleLocation at = tri[0].locate(s, t);
     return curvature_level(context(), tri[0], at.triangle, edges.leaf[at.leaf]);
   }
-  double polynomial(double s, double t) const { return polynomial_display(context(), tri[0], edges, level(s, t), s, t)[0]; }
+  double polynomial(double s, double t) const {
+    return polynomial_display(context(), tri[0], edges, level(s, t), tri[0].locate(s, t), s, t)[0];
+  }
 };
 
 // The rule itself: no change within kEdgeZFrom standard deviations or on the leaf's boundary; the own

@@ -149,11 +149,13 @@ struct PatchEdges {
 };
 PatchEdges patch_edges(const Forest& forest, const NodeStatistics& statistics, int patch);
 // The interpolated display at (s, t) of a patch whose triangulation `tri` carries the chosen levels'
-// values: tri.interpolate corrected by the edge rule with the leaf's own linear fit (level_estimate). A
+// values, the point located in it at `at` (tri.locate(s, t), found once by the caller for the whole
+// display): tri.interpolate corrected by the edge rule with the leaf's own linear fit (level_estimate). A
 // leaf with too few hits to judge its own variance is judged by the variance its hits would have if the
 // interpolation were the light (Poisson, with its mean_weight), never below its own, so a dark leaf
 // (no hits where the interpolation predicts more than kEdgeZFrom^2 of them) shows its zero.
-Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, double s, double t);
+Rgb edge_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges,
+                 const TriangleLocation& at, double s, double t);
 
 // The polynomial inside the display (docs/criteria.md, "The polynomial inside the display"). The
 // triangulation is linear between its vertices, so where the light curves (a lamp's smooth peak, a
@@ -179,10 +181,11 @@ NodeId curvature_level(const LevelFits& fits, const PatchTriangulation& tri, std
 // leaf boundary. Never negative.
 Rgb curvature_corrected(const Rgb& shown, const PolynomialFit& poly, const PatchTriangulation& tri,
                         const TriangleLocation& at, double distance);
-// The interpolated display of the levels estimator at (s, t): edge_display, corrected by the curvature
-// of `level`'s polynomial (curvature_level of the point's triangle and leaf; kNoNode: none).
+// The interpolated display of the levels estimator at (s, t), located at `at` in `tri`: edge_display,
+// corrected by the curvature of `level`'s polynomial (curvature_level of the point's triangle and leaf;
+// kNoNode: none).
 Rgb polynomial_display(const LevelFits& context, const PatchTriangulation& tri, const PatchEdges& edges, NodeId level,
-                       double s, double t);
+                       const TriangleLocation& at, double s, double t);
 
 class Solution {
  public:
